@@ -1,0 +1,122 @@
+"""The angle dictionary: every angle the library reports, read by code, exports and pages.
+
+Each joint angle comes from the reference-compensated relative transform of two segment
+frames, decomposed in the ZXY sequence (see :mod:`kinematics.euler`): the rotation about Z is
+flexion/extension, about X abduction/adduction, about Y axial rotation. For a right hand the
+segment axes are X volar, Y proximal, Z radial; left hands are mirrored into a right hand
+before any frame is built, so every sign below holds on both sides.
+
+Signs
+-----
+- Finger and thumb F/E: positive is flexion (the distal segment turns volarly, as the thumb
+  curls in Ref2).
+- Finger MCP Ab/Ad: positive moves the distal segment toward the ulnar (little-finger) side.
+- Thumb CMC1 and MCP1 Ab/Ad: rotation about the X axis of the proximal frame; positive moves
+  the distal segment toward the ulnar side of the proximal frame, which for CMC1 is the
+  index metacarpal: positive CMC1 Ab/Ad is adduction of the thumb toward the palm's ulnar
+  side, negative is radial abduction away from the index.
+- CMC4/CMC5 F/E: positive is palmar flexion of the 4th/5th metacarpal (cupping of the palm).
+- UJI wrist: positive flexion is palmar flexion, positive deviation is ulnar deviation.
+- Axial rotation (about Y): positive is right-handed about the proximally pointing long axis.
+- Arm angles come from the Vicon Upper Limb model outputs and keep Vicon's signs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Angle:
+    """One entry of the angle dictionary."""
+
+    name: str  # column name in .mot, CSV and API
+    joint: str  # e.g. "MCP2"
+    kind: str  # "flexion", "abduction", "axial", "deviation", "arm"
+    axis: str  # "Z", "X", "Y" for hand angles; Vicon output and component for arm angles
+    sign: str  # what a positive value means
+    reference: str  # "Ref1", "Ref2" or "Vicon"
+    group: str  # "arm", "wrist", "thumb", "index", "middle", "ring", "little", "palm"
+    proximal: str = ""  # proximal segment frame (hand angles)
+    distal: str = ""  # distal segment frame (hand angles)
+    in_mot: bool = True  # one of the 30 OpenSim coordinates
+
+
+FINGERS = {2: "index", 3: "middle", 4: "ring", 5: "little"}
+
+_FLEX = "flexion positive (distal segment turns volarly)"
+_ULNAR = "positive toward the ulnar (little-finger) side"
+_AXIAL = "right-handed about the distal segment's proximally pointing long axis"
+
+
+def _hand_angles() -> list[Angle]:
+    out: list[Angle] = []
+
+    def joint(
+        j: str,
+        prox: str,
+        dist: str,
+        ref: str,
+        group: str,
+        *,
+        abduction: bool,
+        in_mot: bool = True,
+    ) -> None:
+        low = j.lower()
+        out.append(Angle(f"{low}_flexion", j, "flexion", "Z", _FLEX, ref, group, prox, dist, in_mot))
+        out.append(
+            Angle(f"{low}_abduction", j, "abduction", "X", _ULNAR, ref, group, prox, dist,
+                  in_mot and abduction)
+        )
+        out.append(Angle(f"{low}_rotation", j, "axial", "Y", _AXIAL, ref, group, prox, dist, False))
+
+    joint("CMC1", "metacarpal2", "metacarpal1", "Ref2", "thumb", abduction=True)
+    joint("MCP1", "metacarpal1", "proximal1", "Ref2", "thumb", abduction=True)
+    joint("IP1", "proximal1", "distal1", "Ref2", "thumb", abduction=False)
+    for f, group in FINGERS.items():
+        joint(f"MCP{f}", f"metacarpal{f}", f"proximal{f}", "Ref1", group, abduction=True)
+        joint(f"PIP{f}", f"proximal{f}", f"middle{f}", "Ref1", group, abduction=False)
+        joint(f"DIP{f}", f"middle{f}", f"distal{f}", "Ref1", group, abduction=False)
+    joint("CMC4", "metacarpal3", "metacarpal4", "Ref1", "palm", abduction=False)
+    joint("CMC5", "metacarpal3", "metacarpal5", "Ref1", "palm", abduction=False)
+    # The UJI wrist: wrist frame -> metacarpal 3. Its F/E and Ab/Ad are named
+    # flexion/deviation; they go to the .mot only when the task has no arm outputs.
+    out.append(Angle("uji_wrist_flexion", "WRIST", "flexion", "Z",
+                     "palmar flexion positive", "Ref1", "wrist", "wrist", "metacarpal3", False))
+    out.append(Angle("uji_wrist_deviation", "WRIST", "deviation", "X",
+                     "ulnar deviation positive", "Ref1", "wrist", "wrist", "metacarpal3", False))
+    out.append(Angle("uji_wrist_rotation", "WRIST", "axial", "Y", _AXIAL, "Ref1", "wrist",
+                     "wrist", "metacarpal3", False))
+    return out
+
+
+ARM_ANGLES: tuple[Angle, ...] = (
+    Angle("shoulder_plane", "SHOULDER", "arm", "ShoulderAngles X", "Vicon sign", "Vicon", "arm"),
+    Angle("shoulder_elevation", "SHOULDER", "arm", "ShoulderAngles Y", "Vicon sign", "Vicon",
+          "arm"),
+    Angle("shoulder_rotation", "SHOULDER", "arm", "ShoulderAngles Z", "Vicon sign", "Vicon",
+          "arm"),
+    Angle("elbow_flexion", "ELBOW", "arm", "ElbowAngles X", "Vicon sign", "Vicon", "arm"),
+    Angle("pro_sup", "ELBOW", "arm", "ElbowAngles Y", "Vicon sign", "Vicon", "arm"),
+    Angle("wrist_flexion", "WRIST", "arm", "WristAngles X", "Vicon sign", "Vicon", "arm"),
+    Angle("wrist_deviation", "WRIST", "arm", "WristAngles Z", "Vicon sign", "Vicon", "arm"),
+)
+
+HAND_ANGLES: tuple[Angle, ...] = tuple(_hand_angles())
+ALL_ANGLES: tuple[Angle, ...] = ARM_ANGLES + HAND_ANGLES
+BY_NAME: dict[str, Angle] = {a.name: a for a in ALL_ANGLES}
+
+#: The 23 hand coordinates of the .mot and the OpenSim model, in the order they are written.
+MOT_HAND_COLUMNS: tuple[str, ...] = tuple(a.name for a in HAND_ANGLES if a.in_mot)
+#: The 7 arm coordinates, in the order they are written.
+MOT_ARM_COLUMNS: tuple[str, ...] = tuple(a.name for a in ARM_ANGLES)
+#: Joints computed by the hand model, each with (proximal, distal, reference).
+HAND_JOINTS: tuple[tuple[str, str, str, str], ...] = tuple(
+    dict.fromkeys((a.joint, a.proximal, a.distal, a.reference) for a in HAND_ANGLES)
+)
+GROUPS: tuple[str, ...] = ("arm", "wrist", "thumb", "index", "middle", "ring", "little", "palm")
+
+
+def as_records() -> list[dict[str, object]]:
+    """The dictionary as JSON-ready records (for reports, pages and the API)."""
+    return [a.__dict__.copy() for a in ALL_ANGLES]
