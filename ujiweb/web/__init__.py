@@ -1,0 +1,1 @@
+"""The pages: dashboard, upload form, session and trial pages, served from Django templates."""
