@@ -63,10 +63,22 @@ def _hand_angles() -> list[Angle]:
         in_mot: bool = True,
     ) -> None:
         low = j.lower()
-        out.append(Angle(f"{low}_flexion", j, "flexion", "Z", _FLEX, ref, group, prox, dist, in_mot))
         out.append(
-            Angle(f"{low}_abduction", j, "abduction", "X", _ULNAR, ref, group, prox, dist,
-                  in_mot and abduction)
+            Angle(f"{low}_flexion", j, "flexion", "Z", _FLEX, ref, group, prox, dist, in_mot)
+        )
+        out.append(
+            Angle(
+                f"{low}_abduction",
+                j,
+                "abduction",
+                "X",
+                _ULNAR,
+                ref,
+                group,
+                prox,
+                dist,
+                in_mot and abduction,
+            )
         )
         out.append(Angle(f"{low}_rotation", j, "axial", "Y", _AXIAL, ref, group, prox, dist, False))
 
@@ -81,21 +93,57 @@ def _hand_angles() -> list[Angle]:
     joint("CMC5", "metacarpal3", "metacarpal5", "Ref1", "palm", abduction=False)
     # The UJI wrist: wrist frame -> metacarpal 3. Its F/E and Ab/Ad are named
     # flexion/deviation; they go to the .mot only when the task has no arm outputs.
-    out.append(Angle("uji_wrist_flexion", "WRIST", "flexion", "Z",
-                     "palmar flexion positive", "Ref1", "wrist", "wrist", "metacarpal3", False))
-    out.append(Angle("uji_wrist_deviation", "WRIST", "deviation", "X",
-                     "ulnar deviation positive", "Ref1", "wrist", "wrist", "metacarpal3", False))
-    out.append(Angle("uji_wrist_rotation", "WRIST", "axial", "Y", _AXIAL, "Ref1", "wrist",
-                     "wrist", "metacarpal3", False))
+    out.append(
+        Angle(
+            "uji_wrist_flexion",
+            "WRIST",
+            "flexion",
+            "Z",
+            "palmar flexion positive",
+            "Ref1",
+            "wrist",
+            "wrist",
+            "metacarpal3",
+            False,
+        )
+    )
+    out.append(
+        Angle(
+            "uji_wrist_deviation",
+            "WRIST",
+            "deviation",
+            "X",
+            "ulnar deviation positive",
+            "Ref1",
+            "wrist",
+            "wrist",
+            "metacarpal3",
+            False,
+        )
+    )
+    out.append(
+        Angle(
+            "uji_wrist_rotation",
+            "WRIST",
+            "axial",
+            "Y",
+            _AXIAL,
+            "Ref1",
+            "wrist",
+            "wrist",
+            "metacarpal3",
+            False,
+        )
+    )
     return out
 
 
 ARM_ANGLES: tuple[Angle, ...] = (
     Angle("shoulder_plane", "SHOULDER", "arm", "ShoulderAngles X", "Vicon sign", "Vicon", "arm"),
-    Angle("shoulder_elevation", "SHOULDER", "arm", "ShoulderAngles Y", "Vicon sign", "Vicon",
-          "arm"),
-    Angle("shoulder_rotation", "SHOULDER", "arm", "ShoulderAngles Z", "Vicon sign", "Vicon",
-          "arm"),
+    Angle(
+        "shoulder_elevation", "SHOULDER", "arm", "ShoulderAngles Y", "Vicon sign", "Vicon", "arm"
+    ),
+    Angle("shoulder_rotation", "SHOULDER", "arm", "ShoulderAngles Z", "Vicon sign", "Vicon", "arm"),
     Angle("elbow_flexion", "ELBOW", "arm", "ElbowAngles X", "Vicon sign", "Vicon", "arm"),
     Angle("pro_sup", "ELBOW", "arm", "ElbowAngles Y", "Vicon sign", "Vicon", "arm"),
     Angle("wrist_flexion", "WRIST", "arm", "WristAngles X", "Vicon sign", "Vicon", "arm"),

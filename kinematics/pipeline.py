@@ -12,13 +12,22 @@ Typical use::
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from kinematics import __version__, gaps, markers
+from kinematics import angles as dictionary
+from kinematics.arm import ArmMapping, arm_angles
 from kinematics.capture import Capture
+from kinematics.errors import KinematicsInputError
+from kinematics.frames import mirror
+from kinematics.hand import JOINT_MARKERS, JOINTS, HandReference, angle_names, build_reference
+from kinematics.hand import hand_angles as compute_hand_angles
+from kinematics.static import StaticPose, reduce_static
 
 
 @dataclass(frozen=True)
@@ -30,6 +39,17 @@ class ProcessOptions:
     max_gap: int = 10  # frames; longer gaps stay missing
     lowpass_hz: float | None = None  # 4th-order zero-lag Butterworth on markers; None = off
     profile: str | None = None  # marker-set profile: a built-in name or a JSON/TOML file path
+    arm_mapping: Mapping[str, tuple[str, str]] | None = None  # column -> (output, component)
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "side": self.side,
+            "cmc34": self.cmc34,
+            "max_gap": self.max_gap,
+            "lowpass_hz": self.lowpass_hz,
+            "profile": self.profile or markers.DEFAULT_PROFILE,
+            "arm_mapping": {k: list(v) for k, v in (self.arm_mapping or {}).items()} or None,
+        }
 
 
 @dataclass(frozen=True)
@@ -82,7 +102,7 @@ class TaskResult:
 @dataclass(frozen=True)
 class SessionResult:
     side: str  # "right" | "left"
-    reference: object  # kinematics.hand.HandReference (reference poses, frames, transforms)
+    reference: HandReference
     tasks: tuple[TaskResult, ...]
     report: dict[str, object]  # JSON-ready QC report
 
@@ -95,25 +115,362 @@ class Problem:
     message: str  # one sentence a person can act on
 
 
+SIDES = ("auto", "right", "left")
+CMC34_MODES = ("auto", "measured", "interpolate")
+
+
 def read(path: str | Path, *, name: str | None = None) -> Capture:
     """Read a Vicon CSV, C3D or TRC file (``name`` overrides the file name in messages)."""
-    raise NotImplementedError
+    from kinematics.io import read_capture
+
+    return read_capture(path, name=name)
+
+
+def _check_options(options: ProcessOptions) -> None:
+    if options.side not in SIDES:
+        raise KinematicsInputError(f"side {options.side!r}: expected one of {', '.join(SIDES)}")
+    if options.cmc34 not in CMC34_MODES:
+        raise KinematicsInputError(
+            f"cmc34 {options.cmc34!r}: expected one of {', '.join(CMC34_MODES)}"
+        )
+    if options.max_gap < 0:
+        raise KinematicsInputError(f"max gap {options.max_gap}: expected 0 or more frames")
+    if options.lowpass_hz is not None and options.lowpass_hz <= 0:
+        raise KinematicsInputError(f"low-pass {options.lowpass_hz} Hz: expected a positive cutoff")
+
+
+@dataclass(frozen=True)
+class _Mapped:
+    role: str
+    capture: Capture
+    map: markers.MarkerMap
+
+
+def _resolve_side(
+    captures: Sequence[tuple[str, Capture]], options: ProcessOptions, profile: markers.MarkerProfile
+) -> str:
+    if options.side != "auto":
+        return options.side
+    sides = {c.source: markers.detect_side(c, profile=profile) for _, c in captures}
+    first = captures[0][1].source
+    for source, side in sides.items():
+        if side != sides[first]:
+            raise KinematicsInputError(
+                f"{source}: the wrist markers say {side} hand, but {first} says "
+                f"{sides[first]}; expected one side for the whole session"
+            )
+    return sides[first]
+
+
+def _map(role: str, capture: Capture, side: str, profile: markers.MarkerProfile) -> _Mapped:
+    mm = markers.map_markers(capture, side=side, profile=profile)
+    markers.require_markers(mm, markers.REQUIRED, source=capture.source, role=role)
+    return _Mapped(role, capture, mm)
+
+
+def _roles(ref1: Capture, ref2: Capture, tasks: Sequence[Capture]) -> list[tuple[str, Capture]]:
+    if not tasks:
+        raise KinematicsInputError("no task capture given; expected at least one")
+    return [("Ref1", ref1), ("Ref2", ref2), *(("task", t) for t in tasks)]
 
 
 def check_session(
     ref1: Capture, ref2: Capture, tasks: Sequence[Capture], options: ProcessOptions
 ) -> list[Problem]:
-    """Everything that would make :func:`process_session` refuse these captures."""
-    raise NotImplementedError
+    """Everything that would make :func:`process_session` refuse these captures.
+
+    Each capture is checked on its own so that every file's problems are reported at once.
+    """
+    problems: list[Problem] = []
+    try:
+        _check_options(options)
+        profile = markers.load_profile(options.profile)
+    except KinematicsInputError as exc:
+        return [Problem("options", str(exc))]
+    roles = _roles(ref1, ref2, tasks)
+    try:
+        side = _resolve_side(roles, options, profile)
+    except KinematicsInputError as exc:
+        return [Problem(_source_of(exc, roles), str(exc))]
+    mapped: list[_Mapped] = []
+    for role, capture in roles:
+        try:
+            mapped.append(_map(role, capture, side, profile))
+        except KinematicsInputError as exc:
+            problems.append(Problem(capture.source, str(exc)))
+    for _role, capture in roles[2:]:
+        if abs(capture.rate_hz - ref1.rate_hz) > 1e-6 * ref1.rate_hz:
+            problems.append(
+                Problem(
+                    capture.source,
+                    (
+                        f"{capture.source}: frame rate {capture.rate_hz:g} Hz differs from Ref1 "
+                        f"({ref1.source}, {ref1.rate_hz:g} Hz); expected every capture of a "
+                        "session "
+                        "at the same rate"
+                    ),
+                )
+            )
+        try:
+            arm_angles(capture, side=side, mapping=_arm_mapping(options))
+        except KinematicsInputError as exc:
+            problems.append(Problem(capture.source, str(exc)))
+    if problems:
+        return problems
+    try:
+        mode = markers.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
+        for m in mapped:
+            markers.apply_cmc34(m.map.points, mode, source=m.capture.source)
+        _reference(mapped, mode, side)
+    except KinematicsInputError as exc:
+        problems.append(Problem(_source_of(exc, roles), str(exc)))
+    return problems
+
+
+def _source_of(exc: Exception, roles: Sequence[tuple[str, Capture]]) -> str:
+    text = str(exc)
+    for _, c in roles:
+        if text.startswith(c.source + ":"):
+            return c.source
+    return "session"
+
+
+def _arm_mapping(options: ProcessOptions) -> ArmMapping:
+    if not options.arm_mapping:
+        return ArmMapping()
+    return ArmMapping.from_dict({k: list(v) for k, v in options.arm_mapping.items()})
+
+
+def _static_pose(m: _Mapped, mode: str) -> StaticPose:
+    points, _ = markers.apply_cmc34(m.map.points, mode, source=m.capture.source)
+    return reduce_static(
+        points, source=m.capture.source, role=m.role, required=markers.HAND_MARKERS
+    )
+
+
+def _reference(
+    mapped: Sequence[_Mapped], mode: str, side: str
+) -> tuple[HandReference, StaticPose, StaticPose]:
+    s1, s2 = _static_pose(mapped[0], mode), _static_pose(mapped[1], mode)
+    p1, p2 = s1.pose, s2.pose
+    if side == "left":
+        p1 = {k: v[0] for k, v in mirror({k: v[None] for k, v in p1.items()}).items()}
+        p2 = {k: v[0] for k, v in mirror({k: v[None] for k, v in p2.items()}).items()}
+    reference = build_reference(p1, p2, side=side, ref2_source=mapped[1].capture.source)
+    return reference, s1, s2
+
+
+def _missing(points: np.ndarray) -> np.ndarray:
+    return np.isnan(points).any(axis=-1)
+
+
+def _gap_stats(missing: np.ndarray) -> tuple[int, int]:
+    """(missing frames, longest run) of a (n_frames,) mask."""
+    if not missing.any():
+        return 0, 0
+    padded = np.concatenate(([0], missing.view(np.int8), [0]))
+    edges = np.flatnonzero(np.diff(padded))
+    return int(missing.sum()), int((edges[1::2] - edges[::2]).max())
+
+
+def _prepare_task(
+    m: _Mapped, mode: str, options: ProcessOptions
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, object]]:
+    """Gap-filled (and filtered) canonical markers of a task, fill masks and marker QC."""
+    names = [n for n in markers.HAND_MARKERS if n in m.map.points]
+    raw = np.stack([m.map.points[n] for n in names], axis=1)  # (n, M, 3)
+    filled_pts, filled_mask = gaps.fill_gaps(raw, options.max_gap)
+    if options.lowpass_hz:
+        filled_pts = gaps.lowpass(filled_pts, m.capture.rate_hz, options.lowpass_hz)
+    points = {n: filled_pts[:, i] for i, n in enumerate(names)}
+    masks = {n: filled_mask[:, i] for i, n in enumerate(names)}
+    qc_markers = []
+    for i, n in enumerate(names):
+        miss, longest = _gap_stats(_missing(raw[:, i]))
+        qc_markers.append(
+            {
+                "name": n,
+                "label": m.map.labels.get(n, ""),
+                "missing_frames": miss,
+                "longest_gap": longest,
+                "filled_frames": int(filled_mask[:, i].sum()),
+                "missing_after_fill": int(_missing(filled_pts[:, i]).sum()),
+            }
+        )
+    points, provenance = markers.apply_cmc34(points, mode, source=m.capture.source)
+    for n in ("CMC3", "CMC4"):
+        if provenance.get(n) == "interpolated":
+            masks[n] = masks["CMC2"] | masks["CMC5"]
+    return points, masks, {"markers": qc_markers, "cmc34": provenance}
+
+
+def _task_result(
+    m: _Mapped, reference: HandReference, mode: str, side: str, options: ProcessOptions, name: str
+) -> TaskResult:
+    capture = m.capture
+    points, masks, qc = _prepare_task(m, mode, options)
+    right = mirror(points) if side == "left" else points
+    hand = compute_hand_angles(right, reference)
+    arm = arm_angles(capture, side=side, subject=m.map.subject, mapping=_arm_mapping(options))
+    n = capture.n_frames
+    columns: dict[str, np.ndarray] = {}
+    fills: dict[str, np.ndarray] = {}
+    no_fill = np.zeros(n, dtype=bool)
+    for col in dictionary.MOT_ARM_COLUMNS:
+        if col in arm:
+            columns[col], fills[col] = arm[col], no_fill
+    wrist_source = "vicon" if arm else "uji"
+    if not arm:
+        # No Upper Limb outputs: the .mot wrist coordinates come from the UJI wrist.
+        for col, uji in (
+            ("wrist_flexion", "uji_wrist_flexion"),
+            ("wrist_deviation", "uji_wrist_deviation"),
+        ):
+            columns[col] = hand.values[uji]
+            fills[col] = _joint_fill("WRIST", masks, n)
+    for joint, _, _, _ in JOINTS:
+        flag = _joint_fill(joint, masks, n)
+        for col in angle_names(joint):
+            columns[col], fills[col] = hand.values[col], flag
+    names = tuple(columns)
+    mot = tuple(c for c in dictionary.MOT_ARM_COLUMNS if c in columns) + dictionary.MOT_HAND_COLUMNS
+    frames = np.asarray(capture.frames)
+    table = AngleTable(
+        frames=frames,
+        time=(frames - capture.first_frame) / capture.rate_hz,
+        names=names,
+        values=np.stack([columns[c] for c in names], axis=1),
+        filled=np.stack([fills[c] for c in names], axis=1),
+        mot_columns=mot,
+    )
+    singular = {j: int(s.sum()) for j, s in hand.singular.items() if s.any()}
+    qc.update(
+        {
+            "name": name,
+            "source": capture.source,
+            "n_frames": n,
+            "rate_hz": capture.rate_hz,
+            "first_frame": capture.first_frame,
+            "subject": m.map.subject,
+            "wrist_source": wrist_source,
+            "arm_outputs": bool(arm),
+            "gimbal_frames": singular,
+            "angles_missing_frames": {c: int(np.isnan(columns[c]).sum()) for c in mot},
+            "angles_filled_frames": {c: int(fills[c].sum()) for c in mot},
+            "unmatched_labels": list(m.map.unmatched),
+        }
+    )
+    warnings = [
+        f"{capture.source}: joint {j} reached the ZXY singularity in {k} frames; "
+        "axial rotation set to 0 there"
+        for j, k in singular.items()
+    ]
+    qc["warnings"] = warnings
+    return TaskResult(name=name, capture=capture, angles=table, markers=points, filled=masks, qc=qc)
+
+
+def _joint_fill(joint: str, masks: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+    flag = np.zeros(n, dtype=bool)
+    for marker in JOINT_MARKERS[joint]:
+        if marker in masks:
+            flag |= masks[marker]
+    return flag
+
+
+def _task_names(tasks: Sequence[Capture]) -> list[str]:
+    names: list[str] = []
+    for t in tasks:
+        stem = Path(t.source).stem or "task"
+        candidate, k = stem, 2
+        while candidate in names:
+            candidate, k = f"{stem}_{k}", k + 1
+        names.append(candidate)
+    return names
 
 
 def process_session(
-    ref1: Capture, ref2: Capture, tasks: Sequence[Capture], options: ProcessOptions
+    ref1: Capture,
+    ref2: Capture,
+    tasks: Sequence[Capture],
+    options: ProcessOptions,
+    *,
+    input_checksums: Mapping[str, str] | None = None,
 ) -> SessionResult:
-    """Compute the angles of every task. Raises KinematicsInputError on bad input."""
-    raise NotImplementedError
+    """Compute the angles of every task. Raises KinematicsInputError on bad input.
+
+    Parameters
+    ----------
+    ref1, ref2 : Capture
+        Static reference captures (fingers, thumb).
+    tasks : sequence of Capture
+    options : ProcessOptions
+    input_checksums : mapping of str to str, optional
+        File name -> SHA-256, recorded in the report.
+    """
+    _check_options(options)
+    profile = markers.load_profile(options.profile)
+    roles = _roles(ref1, ref2, tasks)
+    side = _resolve_side(roles, options, profile)
+    mapped = [_map(role, c, side, profile) for role, c in roles]
+    mode = markers.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
+    reference, s1, s2 = _reference(mapped, mode, side)
+    results = tuple(
+        _task_result(m, reference, mode, side, options, name)
+        for m, name in zip(mapped[2:], _task_names(tasks), strict=True)
+    )
+    report: dict[str, object] = {
+        "code_version": __version__,
+        "parameters": options.as_dict(),
+        "side": side,
+        "cmc34": mode,
+        "input_checksums": dict(input_checksums or {}),
+        "references": {"Ref1": s1.qc(), "Ref2": s2.qc()},
+        "thumb": {
+            "planarity": reference.thumb.planarity,
+            "psi_deg": {k: float(np.degrees(v)) for k, v in reference.thumb.psi.items()},
+        },
+        "tasks": [r.qc for r in results],
+        "angles": dictionary.as_records(),
+    }
+    return SessionResult(side=side, reference=reference, tasks=results, report=report)
 
 
 def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
     """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim."""
-    raise NotImplementedError
+    from kinematics.io.angles_csv import write_angles_csv
+    from kinematics.io.mot import write_mot
+    from kinematics.io.trc import write_trc
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for task in result.tasks:
+        table = task.angles
+        idx = [table.names.index(c) for c in table.mot_columns]
+        path = out / f"{task.name}.mot"
+        write_mot(path, table.time, table.mot_columns, table.values[:, idx], name=task.name)
+        written.append(path)
+        path = out / f"{task.name}_angles.csv"
+        write_angles_csv(path, table)
+        written.append(path)
+        interpolated = {n for n, how in task.qc["cmc34"].items() if how == "interpolated"}  # type: ignore[attr-defined]
+        measured = {
+            markers.display_name(n, result.side): p
+            for n, p in task.markers.items()
+            if n not in interpolated
+        }
+        path = out / f"{task.name}.trc"
+        write_trc(path, table.frames, task.capture.rate_hz, measured)
+        written.append(path)
+    path = out / "report.json"
+    path.write_text(json.dumps(result.report, indent=2, default=_json_default), encoding="utf-8")
+    written.append(path)
+    return written
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
