@@ -1,0 +1,146 @@
+"""The command line: ``python -m kinematics process|inspect|simulate|validate-opensim``.
+
+Bad input ends with exit status 2 and one line on stderr naming the file, the line or the
+marker and what was expected; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from kinematics.errors import KinematicsInputError
+
+EXIT_BAD_INPUT = 2
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _existing(path: str) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise KinematicsInputError(f"{path}: no such file; expected a Vicon CSV, C3D or TRC file")
+    return p
+
+
+def _cmd_process(args: argparse.Namespace) -> int:
+    from kinematics import pipeline
+
+    paths = [_existing(args.ref1), _existing(args.ref2), *(_existing(t) for t in args.task)]
+    captures = [pipeline.read(p) for p in paths]
+    options = pipeline.ProcessOptions(
+        side=args.side,
+        cmc34=args.cmc34,
+        max_gap=args.max_gap,
+        lowpass_hz=args.lowpass,
+        profile=args.markers,
+    )
+    result = pipeline.process_session(
+        captures[0],
+        captures[1],
+        captures[2:],
+        options,
+        input_checksums={p.name: _sha256(p) for p in paths},
+    )
+    for path in pipeline.write_outputs(result, args.out):
+        print(path)
+    return 0
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from kinematics.io.inspect import inspect_file
+
+    print(json.dumps(inspect_file(_existing(args.file)), indent=2))
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from kinematics.simulate import simulate_session, write_session
+
+    sim = simulate_session(
+        seed=args.seed,
+        hand=args.hand,
+        omit_cmc34=args.omit_cmc34,
+        noise_mm=args.noise,
+        duration_s=args.duration,
+    )
+    for path in write_session(sim, args.out).values():
+        print(path)
+    return 0
+
+
+def _cmd_validate_opensim(args: argparse.Namespace) -> int:
+    from kinematics.osim_validate import validate_folder
+
+    return validate_folder(Path(args.dir), max_rms_mm=args.max_rms_mm)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m kinematics",
+        description="Hand and upper-limb angles (UJI-Hand + Vicon Upper Limb) from motion capture.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("process", help="compute the angles of a session's tasks")
+    p.add_argument("--ref1", required=True, help="static capture of the fingers' reference")
+    p.add_argument("--ref2", required=True, help="static capture of the thumb's reference")
+    p.add_argument("--task", required=True, action="append", help="task capture (repeatable)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--side", choices=("auto", "right", "left"), default="auto")
+    p.add_argument("--cmc34", choices=("auto", "measured", "interpolate"), default="auto")
+    p.add_argument("--max-gap", type=int, default=10, help="longest gap filled, frames")
+    p.add_argument(
+        "--lowpass",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="4th-order zero-lag Butterworth cutoff on the markers (off by default)",
+    )
+    p.add_argument(
+        "--markers",
+        default=None,
+        metavar="PROFILE",
+        help="marker-set profile: a built-in name or a JSON/TOML alias file",
+    )
+    p.set_defaults(func=_cmd_process)
+
+    p = sub.add_parser("inspect", help="print what a capture file holds, as JSON")
+    p.add_argument("file")
+    p.set_defaults(func=_cmd_inspect)
+
+    p = sub.add_parser("simulate", help="write a synthetic session with its true angles")
+    p.add_argument("--out", required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--hand", choices=("right", "left"), default="right")
+    p.add_argument("--omit-cmc34", action="store_true", help="leave out CMC3 and CMC4")
+    p.add_argument("--noise", type=float, default=0.0, metavar="MM", help="marker noise SD")
+    p.add_argument("--duration", type=float, default=3.0, metavar="S", help="task length")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser(
+        "validate-opensim", help="play every .mot of a folder on its model.osim with OpenSim"
+    )
+    p.add_argument("dir")
+    p.add_argument("--max-rms-mm", type=float, default=2.0)
+    p.set_defaults(func=_cmd_validate_opensim)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except KinematicsInputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
