@@ -1,0 +1,198 @@
+"""Gap filling and zero-lag low-pass filtering of marker trajectories.
+
+Both work on positions only (never on matrices or angles), time-first, in mm. A marker
+sample is missing when any of its three coordinates is NaN; a *gap* is a run of missing
+samples of one marker, bounded by valid samples on both sides.
+
+Gap filling
+-----------
+A gap of at most ``max_gap`` frames is filled by a cubic spline (not-a-knot ends) through
+the :data:`SPLINE_WINDOW` valid samples nearest to it on each side (fewer where the trial
+has fewer), on the frame index as abscissa. The window is local on purpose: a fill depends
+on the data near the gap only, so cropping a trial or a bad stretch far away does not change
+it; with 8 samples a side the fill of a smooth trajectory no longer differs from a spline
+through the whole marker. Only measured samples enter a spline, so one fill never feeds
+another. Gaps touching the start or the end of the trial, and longer gaps, stay missing.
+
+Low-pass filter
+---------------
+``order`` is the order of the whole zero-lag filter: a Butterworth of order ``order/2`` run
+forward then backward (:func:`scipy.signal.sosfiltfilt`), the usual meaning of "4th-order
+zero-lag Butterworth" in biomechanics. The two passes square the magnitude response, so the
+design cutoff is corrected (on the pre-warped frequency axis of the bilinear transform)
+for the whole filter to have its half-power (-3 dB) point at ``cutoff_hz``:
+``tan(pi f_design / rate) = tan(pi f_c / rate) / (sqrt(2) - 1) ** (1 / order)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.signal import butter, sosfiltfilt
+
+from kinematics.errors import KinematicsInputError
+
+SPLINE_WINDOW = 8
+"""Valid samples taken on each side of a gap for its spline."""
+
+
+def _as_markers(points: np.ndarray, where: str) -> np.ndarray:
+    """View as (n_frames, n_markers, 3) float64 (a copy), or refuse the shape."""
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim < 2 or arr.shape[-1] != 3:
+        raise KinematicsInputError(
+            f"{where}: expected marker positions of shape (n_frames, 3) or "
+            f"(n_frames, ..., 3); found shape {arr.shape}"
+        )
+    return arr.reshape(arr.shape[0], -1, 3).copy()
+
+
+def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Runs of True in each column of a (n_frames, n_markers) bool array.
+
+    Returns marker index, start and stop (exclusive) frame of every run, ordered by marker
+    then start.
+    """
+    n_markers = mask.shape[1]
+    padded = np.zeros((n_markers, mask.shape[0] + 2), dtype=np.int8)
+    padded[:, 1:-1] = mask.T
+    edges = np.diff(padded, axis=1)
+    marker, starts = np.nonzero(edges == 1)
+    _, stops = np.nonzero(edges == -1)
+    return marker, starts, stops
+
+
+def fill_gaps(points: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fill short gaps of marker trajectories with local cubic splines.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_frames, 3) or (n_frames, n_markers, 3)
+        Positions in mm, NaN where missing. Not modified.
+    max_gap : int
+        Longest gap filled, in frames; 0 disables filling.
+
+    Returns
+    -------
+    filled : ndarray, same shape as ``points``
+        A new array. Samples that stay missing are NaN in all three coordinates.
+    filled_mask : ndarray of bool, shape ``points.shape[:-1]``
+        True where a sample was filled: (n_frames,) or (n_frames, n_markers).
+
+    Raises
+    ------
+    KinematicsInputError
+        Bad shape, or ``max_gap`` not a non-negative integer.
+    """
+    if isinstance(max_gap, bool) or not isinstance(max_gap, int | np.integer) or max_gap < 0:
+        raise KinematicsInputError(
+            f"max-gap option: expected a whole number of frames >= 0; found {max_gap!r}"
+        )
+    shape = np.shape(points)
+    work = _as_markers(points, "fill_gaps")
+    n_frames = work.shape[0]
+    missing = np.isnan(work).any(axis=-1)
+    work[missing] = np.nan
+    mask = np.zeros(missing.shape, dtype=bool)
+    if max_gap == 0 or not missing.any():
+        return work.reshape(shape), mask.reshape(shape[:-1])
+
+    marker, starts, stops = _runs(missing)
+    keep = (starts > 0) & (stops < n_frames) & (stops - starts <= max_gap)
+    marker, starts, stops = marker[keep], starts[keep], stops[keep]
+
+    # Valid samples of every marker in one sorted list, keyed by (marker, frame), so the
+    # window of each gap is a slice of it.
+    valid_marker, valid_frame = np.nonzero(~missing.T)
+    key = valid_marker * (n_frames + 1) + valid_frame
+    after = np.searchsorted(key, marker * (n_frames + 1) + stops)  # first valid after gap
+    block_start = np.searchsorted(key, marker * (n_frames + 1))
+    block_stop = np.searchsorted(key, (marker + 1) * (n_frames + 1))
+    k = SPLINE_WINDOW
+    full = (after - k >= block_start) & (after + k <= block_stop)
+
+    # Gaps whose windows have the same frame offsets share one spline (with one column per
+    # gap), so the number of spline fits is the number of distinct patterns, not of gaps.
+    g = np.flatnonzero(full)
+    windows = valid_frame[after[g, None] + np.arange(-k, k)]  # (n_gaps, 2k) frame numbers
+    patterns, which = np.unique(windows - starts[g, None], axis=0, return_inverse=True)
+    which = which.reshape(-1)
+    for p, offsets in enumerate(patterns):
+        members = g[which == p]
+        length = int(offsets[k])  # the first sample after the gap sits at offset = length
+        y = work[windows[which == p], marker[members, None]]  # (n_members, 2k, 3)
+        spline = CubicSpline(offsets.astype(np.float64), y, axis=1)
+        rows = starts[members, None] + np.arange(length)  # (n_members, length)
+        work[rows, marker[members, None]] = spline(np.arange(length, dtype=np.float64))
+        mask[rows, marker[members, None]] = True
+
+    # Gaps close to the first or last valid samples of their marker: shorter windows.
+    for i in np.flatnonzero(~full):
+        m, start, stop = marker[i], starts[i], stops[i]
+        lo, hi = max(block_start[i], after[i] - k), min(block_stop[i], after[i] + k)
+        frames = valid_frame[lo:hi]
+        spline = CubicSpline(frames.astype(np.float64), work[frames, m], axis=0)
+        work[start:stop, m] = spline(np.arange(start, stop, dtype=np.float64))
+        mask[start:stop, m] = True
+    return work.reshape(shape), mask.reshape(shape[:-1])
+
+
+def lowpass(points: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
+    """Zero-lag Butterworth low-pass filter of marker trajectories.
+
+    Each contiguous run of valid samples of each marker is filtered on its own; runs no
+    longer than the filter's pad length (``sosfiltfilt``'s default, 9 samples for order 4)
+    are returned unfiltered. Missing samples stay NaN.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_frames, ..., 3)
+        Positions in mm, NaN where missing. Not modified.
+    rate_hz : float
+        Frame rate.
+    cutoff_hz : float
+        Half-power frequency of the whole (forward-backward) filter, ``0 < cutoff < rate/2``.
+    order : int
+        Order of the whole zero-lag filter, even: ``order/2`` per pass (see module notes).
+
+    Returns
+    -------
+    ndarray, same shape as ``points``
+        A new array; missing samples are NaN in all three coordinates.
+
+    Raises
+    ------
+    KinematicsInputError
+        Cutoff outside (0, rate/2), a rate that is not positive, or an odd order.
+    """
+    if not np.isfinite(rate_hz) or rate_hz <= 0:
+        raise KinematicsInputError(f"low-pass filter: expected a frame rate > 0; found {rate_hz}")
+    if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < rate_hz / 2):
+        raise KinematicsInputError(
+            f"low-pass filter: expected a cutoff between 0 and half the frame rate "
+            f"({rate_hz / 2:g} Hz); found {cutoff_hz} Hz"
+        )
+    if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 2 or order % 2:
+        raise KinematicsInputError(
+            f"low-pass filter: expected an even order >= 2 (forward-backward); found {order!r}"
+        )
+    per_pass = int(order) // 2
+    warped = np.tan(np.pi * cutoff_hz / rate_hz) / (np.sqrt(2.0) - 1.0) ** (1.0 / order)
+    design_hz = np.arctan(warped) * rate_hz / np.pi
+    sos = butter(per_pass, design_hz, btype="low", output="sos", fs=rate_hz)
+    # sosfiltfilt's default pad length; a run must be longer than it.
+    padlen = 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum())))
+
+    shape = np.shape(points)
+    work = _as_markers(points, "lowpass")
+    missing = np.isnan(work).any(axis=-1)
+    work[missing] = np.nan
+    # Runs of equal length (of any marker) are filtered together, one call per length.
+    marker, starts, stops = _runs(~missing)
+    lengths = stops - starts
+    for length in np.unique(lengths[lengths > padlen]):
+        members = np.flatnonzero(lengths == length)
+        rows = starts[members, None] + np.arange(length)  # (n_runs, length)
+        cols = marker[members, None]
+        work[rows, cols] = sosfiltfilt(sos, work[rows, cols], axis=1)
+    return work.reshape(shape)
