@@ -49,8 +49,11 @@ class ArmMapping:
                     f"{source}: unknown arm column {key!r}; expected one of "
                     f"{', '.join(MOT_ARM_COLUMNS)}"
                 )
-            if (not isinstance(value, list | tuple) or len(value) != 2
-                    or str(value[1]).upper() not in _COMPONENTS):
+            if (
+                not isinstance(value, list | tuple)
+                or len(value) != 2
+                or str(value[1]).upper() not in _COMPONENTS
+            ):
                 raise KinematicsInputError(
                     f"{source}: {key} must be [output name, component X|Y|Z], found {value!r}"
                 )
@@ -62,8 +65,9 @@ class ArmMapping:
         try:
             data = json.loads(Path(path).read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise KinematicsInputError(f"{Path(path).name}: cannot read the arm mapping "
-                                       f"({exc}); expected a JSON object") from exc
+            raise KinematicsInputError(
+                f"{Path(path).name}: cannot read the arm mapping ({exc}); expected a JSON object"
+            ) from exc
         if not isinstance(data, dict):
             raise KinematicsInputError(f"{Path(path).name}: expected a JSON object")
         return cls.from_dict(data, source=Path(path).name)

@@ -49,8 +49,9 @@ def _axis_rotation(angle: np.ndarray | float, axis: int) -> np.ndarray:
     return out
 
 
-def compose_zxy(gamma: np.ndarray | float, alpha: np.ndarray | float,
-                beta: np.ndarray | float) -> np.ndarray:
+def compose_zxy(
+    gamma: np.ndarray | float, alpha: np.ndarray | float, beta: np.ndarray | float
+) -> np.ndarray:
     """``Rz(gamma) @ Rx(alpha) @ Ry(beta)`` (radians), shape ``(..., 3, 3)``."""
     return rot_z(gamma) @ rot_x(alpha) @ rot_y(beta)
 
@@ -70,13 +71,25 @@ def decompose_zxy(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
         True where ``|cos(alpha)| < GIMBAL_TOLERANCE``; beta is 0 there.
     """
     r = np.asarray(rotation, dtype=float)
-    return _decompose(r[..., 0, 0], r[..., 1, 0], r[..., 0, 1], r[..., 1, 1], r[..., 2, 0],
-                      r[..., 2, 1], r[..., 2, 2])
+    return _decompose(
+        r[..., 0, 0],
+        r[..., 1, 0],
+        r[..., 0, 1],
+        r[..., 1, 1],
+        r[..., 2, 0],
+        r[..., 2, 1],
+        r[..., 2, 2],
+    )
 
 
 def _decompose(
-    r00: np.ndarray, r10: np.ndarray, r01: np.ndarray, r11: np.ndarray, r20: np.ndarray,
-    r21: np.ndarray, r22: np.ndarray,
+    r00: np.ndarray,
+    r10: np.ndarray,
+    r01: np.ndarray,
+    r11: np.ndarray,
+    r20: np.ndarray,
+    r21: np.ndarray,
+    r22: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The decomposition from the five (seven at the singularity) entries it needs."""
     alpha = np.arcsin(np.clip(r21, -1.0, 1.0))

@@ -54,7 +54,9 @@ Z_AUX_SEGMENTS: dict[str, tuple[str, str, str]] = {
     "distal1": ("IP1", "FT1", "proximal1"),
 }
 SEGMENTS: tuple[str, ...] = (
-    *VECTOR_AUX_SEGMENTS, *THUMB_SEGMENTS, *Z_AUX_SEGMENTS,
+    *VECTOR_AUX_SEGMENTS,
+    *THUMB_SEGMENTS,
+    *Z_AUX_SEGMENTS,
 )
 
 
@@ -179,8 +181,9 @@ def calibrate_thumb(pose: Mapping[str, np.ndarray], *, source: str = "Ref2") -> 
                 "thumb's bone line"
             )
         # Angle about the shared Y axis from the MCP1B-built X to the normal-built X.
-        psi[segment] = float(np.arctan2(-(by_normal[:, 0] @ by_b[:, 2]),
-                                        by_normal[:, 0] @ by_b[:, 0]))
+        psi[segment] = float(
+            np.arctan2(-(by_normal[:, 0] @ by_b[:, 2]), by_normal[:, 0] @ by_b[:, 0])
+        )
     return ThumbCalibration(normal=normal, psi=psi, planarity=planarity)
 
 
@@ -218,8 +221,9 @@ def segment_rotations(
         if thumb_aux == "normal":
             rot[segment] = axes_from(y, thumb.normal)
         else:
-            rot[segment] = turn_about_y(axes_from(y, points["MCP1B"] - points["MCP1A"]),
-                                        thumb.psi[segment])
+            rot[segment] = turn_about_y(
+                axes_from(y, points["MCP1B"] - points["MCP1A"]), thumb.psi[segment]
+            )
 
     names = list(Z_AUX_SEGMENTS)
     spec = np.array([Z_AUX_SEGMENTS[n][:2] for n in names])
@@ -264,8 +268,9 @@ def homogeneous(rotation: np.ndarray, origin: np.ndarray) -> np.ndarray:
 
 
 def _cross_c(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.stack((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]))
+    return np.stack(
+        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    )
 
 
 def _normalise_c(v: np.ndarray) -> np.ndarray:
@@ -321,8 +326,10 @@ def segment_axes(points: Points, thumb: ThumbCalibration) -> np.ndarray:
     thumb_axes[0] = c * x - s_ * z
     thumb_axes[2] = s_ * x + c * z
 
-    done = {**{name: first[:, :, i] for i, name in enumerate(VECTOR_AUX_SEGMENTS)},
-            **{name: thumb_axes[:, :, i] for i, name in enumerate(THUMB_SEGMENTS)}}
+    done = {
+        **{name: first[:, :, i] for i, name in enumerate(VECTOR_AUX_SEGMENTS)},
+        **{name: thumb_axes[:, :, i] for i, name in enumerate(THUMB_SEGMENTS)},
+    }
     zs = list(Z_AUX_SEGMENTS.values())
     z_aux = np.stack([done[parent][2] for _, _, parent in zs], axis=1)
     last = _axes_c(take([s[0] for s in zs]) - take([s[1] for s in zs]), z_aux)

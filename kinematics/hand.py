@@ -107,9 +107,7 @@ def build_reference(
         "Ref1": _frames_of_pose(ref1_pose, thumb, "mcp1b"),
         "Ref2": _frames_of_pose(ref2_pose, thumb, "normal"),
     }
-    transforms = {
-        j: np.linalg.solve(frames[ref][p], frames[ref][d]) for j, p, d, ref in JOINTS
-    }
+    transforms = {j: np.linalg.solve(frames[ref][p], frames[ref][d]) for j, p, d, ref in JOINTS}
     combined = dict(frames["Ref1"])
     for j, p, d, _ in JOINTS:
         if j in THUMB_JOINTS:  # proximal to distal order: CMC1, MCP1, IP1
@@ -167,8 +165,13 @@ def hand_angles(points: Mapping[str, np.ndarray], reference: HandReference) -> H
     r_ref = np.stack([reference.joint_transforms[j][:3, :3] for j, _, _, _ in JOINTS])
     for start in range(0, n, BLOCK_FRAMES):  # blocks of frames, vectorised within
         block = slice(start, start + BLOCK_FRAMES)
-        _angles_block({m: p[block] for m, p in points.items()}, reference.thumb, r_ref,
-                      out[:, :, block], singular[:, block])
+        _angles_block(
+            {m: p[block] for m, p in points.items()},
+            reference.thumb,
+            r_ref,
+            out[:, :, block],
+            singular[:, block],
+        )
     np.degrees(out, out=out)
     values: dict[str, np.ndarray] = {}
     flags: dict[str, np.ndarray] = {}
@@ -184,8 +187,11 @@ _D_IDX = np.array([SEGMENTS.index(d) for _, _, d, _ in JOINTS])
 
 
 def _angles_block(
-    points: Mapping[str, np.ndarray], thumb: ThumbCalibration, r_ref: np.ndarray,
-    out: np.ndarray, singular: np.ndarray,
+    points: Mapping[str, np.ndarray],
+    thumb: ThumbCalibration,
+    r_ref: np.ndarray,
+    out: np.ndarray,
+    singular: np.ndarray,
 ) -> None:
     """Radians (gamma, alpha, beta) of every joint for one block, written into ``out``."""
     axes = segment_axes(points, thumb)  # (3 axes, 3 components, S, n)
