@@ -1,0 +1,29 @@
+"""Reads on labs, always through the access policy."""
+
+from __future__ import annotations
+
+from django.db import models
+
+from ujiweb.labs import policy
+from ujiweb.labs.models import Lab, Membership
+from ujiweb.labs.policy import Action
+
+
+def labs_for(user, action: Action = Action.VIEW) -> models.QuerySet[Lab]:
+    """The labs where ``user`` may do ``action``, by name."""
+    return policy.labs(user, action).order_by("name")
+
+
+def lab_for(user, public_id, action: Action = Action.VIEW) -> Lab:
+    """One lab by its public id; 404 unless the user belongs to it."""
+    return policy.get_or_404(user, action, Lab.objects.all(), public_id=public_id)
+
+
+def role_in(user, lab: Lab) -> str | None:
+    return policy.role_in(user, lab)
+
+
+def members_of(user, lab: Lab) -> models.QuerySet[Membership]:
+    """The memberships of ``lab`` (404 unless the user belongs to it)."""
+    policy.require(user, Action.VIEW, lab)
+    return lab.memberships.select_related("user").order_by("user__username")

@@ -1,0 +1,200 @@
+"""The result files the worker writes besides the library's own, and the summaries.
+
+The angle table file (``NAME_angles.npz``) is what the pages read: one compressed numpy
+archive per trial holding the angles *and* the measured markers, so a trial page needs one
+storage read. Arrays are time-first, as everywhere in the project:
+
+=================  =====================  ===========================================
+key                dtype, shape           content
+=================  =====================  ===========================================
+format_version     int32, ()              1
+names              str, ()                JSON list of the angle names (k)
+frames             int32, (n,)            frame numbers as in the task file
+time               float64, (n,)          seconds from the first frame
+values             float32, (n, k)        degrees, NaN where missing
+filled_bits        uint8, (ceil(n*k/8),)  ``np.packbits`` of the (n, k) fill mask
+rate_hz            float64, ()
+first_frame        int32, ()
+marker_names       str, ()                JSON list of the marker names (m)
+markers            float32, (n, m, 3)     millimetres, lab frame, NaN where missing
+marker_filled_bits uint8                  ``np.packbits`` of the (n, m) fill mask
+=================  =====================  ===========================================
+
+``allow_pickle`` is never needed to read it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import BinaryIO
+
+import numpy as np
+
+from kinematics import angles as dictionary
+from kinematics.pipeline import TaskResult
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class AngleData:
+    """One trial's angle table and markers as read back from the file.
+
+    ``values`` is float32 (n_frames, n_angles); ``filled`` bool of the same shape;
+    ``markers`` float32 (n_frames, n_markers, 3); ``marker_filled`` bool (n_frames, n_markers).
+    """
+
+    names: tuple[str, ...]
+    frames: np.ndarray
+    time: np.ndarray
+    values: np.ndarray
+    filled: np.ndarray
+    rate_hz: float
+    first_frame: int
+    marker_names: tuple[str, ...]
+    markers: np.ndarray
+    marker_filled: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        return self.values[:, self.names.index(name)]
+
+
+def angle_table_bytes(task: TaskResult) -> bytes:
+    """The ``.npz`` of one processed task (see the module docstring)."""
+    table = task.angles
+    n = table.values.shape[0]
+    marker_names = sorted(task.markers)
+    if marker_names:
+        points = np.stack([task.markers[k] for k in marker_names], axis=1).astype(np.float32)
+        fills = np.stack(
+            [task.filled.get(k, np.zeros(n, dtype=bool)) for k in marker_names], axis=1
+        ).astype(bool)
+    else:
+        points = np.zeros((n, 0, 3), dtype=np.float32)
+        fills = np.zeros((n, 0), dtype=bool)
+    buf = io.BytesIO()
+    np.savez_compressed(
+        buf,
+        format_version=np.int32(FORMAT_VERSION),
+        names=np.array(json.dumps(list(table.names))),
+        frames=np.asarray(table.frames, dtype=np.int32),
+        time=np.asarray(table.time, dtype=np.float64),
+        values=np.asarray(table.values, dtype=np.float32),
+        filled_bits=np.packbits(np.asarray(table.filled, dtype=bool).ravel()),
+        rate_hz=np.float64(task.capture.rate_hz),
+        first_frame=np.int32(task.capture.first_frame),
+        marker_names=np.array(json.dumps(marker_names)),
+        markers=points,
+        marker_filled_bits=np.packbits(fills.ravel()),
+    )
+    return buf.getvalue()
+
+
+def read_angle_table(f: BinaryIO | bytes) -> AngleData:
+    """Read an ``.npz`` written by :func:`angle_table_bytes`."""
+    if isinstance(f, bytes | bytearray):
+        f = io.BytesIO(f)
+    with np.load(f, allow_pickle=False) as z:
+        version = int(z["format_version"])
+        if version != FORMAT_VERSION:
+            raise ValueError(f"angle table format {version}; this code reads {FORMAT_VERSION}")
+        names = tuple(json.loads(str(z["names"])))
+        values = z["values"]
+        n, k = values.shape
+        filled = np.unpackbits(z["filled_bits"], count=n * k).astype(bool).reshape(n, k)
+        marker_names = tuple(json.loads(str(z["marker_names"])))
+        markers = z["markers"]
+        m = markers.shape[1]
+        marker_filled = (
+            np.unpackbits(z["marker_filled_bits"], count=n * m).astype(bool).reshape(n, m)
+        )
+        return AngleData(
+            names=names,
+            frames=z["frames"],
+            time=z["time"],
+            values=values,
+            filled=filled,
+            rate_hz=float(z["rate_hz"]),
+            first_frame=int(z["first_frame"]),
+            marker_names=marker_names,
+            markers=markers,
+            marker_filled=marker_filled,
+        )
+
+
+def _nan_to_none(values: np.ndarray) -> list[float | None]:
+    return [None if np.isnan(v) else float(v) for v in values]
+
+
+def summaries(
+    names: tuple[str, ...],
+    frames: np.ndarray,
+    values: np.ndarray,
+    filled: np.ndarray,
+    event_frame: int | None,
+) -> list[dict]:
+    """Per-angle summary rows (AngleSummary fields) of one trial's table.
+
+    Parameters
+    ----------
+    names : tuple of str, length k
+    frames : ndarray of int, shape (n,)
+    values : ndarray, shape (n, k)
+        Degrees, NaN where missing; statistics ignore missing samples.
+    filled : ndarray of bool, shape (n, k)
+    event_frame : int or None
+        Frame number (as in the file) whose values are kept; None or a frame outside the
+        trial keeps none.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    valid = ~np.isnan(v)
+    n_valid = valid.sum(axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, kept as None
+        lo, hi, mean = np.nanmin(v, axis=0), np.nanmax(v, axis=0), np.nanmean(v, axis=0)
+    at_event = values_at_frame_array(frames, v, event_frame)
+    rows = []
+    for i, name in enumerate(names):
+        entry = dictionary.BY_NAME.get(name)
+        lo_i, hi_i = _nan_to_none(lo[i : i + 1])[0], _nan_to_none(hi[i : i + 1])[0]
+        rows.append(
+            {
+                "angle": name,
+                "group": entry.group if entry else "",
+                "minimum": lo_i,
+                "maximum": hi_i,
+                "mean": _nan_to_none(mean[i : i + 1])[0],
+                "range_of_motion": (hi_i - lo_i) if lo_i is not None and hi_i is not None else None,
+                "event_frame": event_frame if at_event is not None else None,
+                "value_at_event": (
+                    _nan_to_none(at_event[i : i + 1])[0] if at_event is not None else None
+                ),
+                "n_valid": int(n_valid[i]),
+                "n_filled": int(np.asarray(filled, dtype=bool)[:, i].sum()),
+            }
+        )
+    return rows
+
+
+def values_at_frame_array(
+    frames: np.ndarray, values: np.ndarray, frame: int | None
+) -> np.ndarray | None:
+    """Row of ``values`` (n, k) at frame number ``frame``, or None when it is not in the trial."""
+    if frame is None:
+        return None
+    hits = np.flatnonzero(np.asarray(frames) == frame)
+    if hits.size == 0:
+        return None
+    return np.asarray(values, dtype=np.float64)[hits[0]]
+
+
+def values_at_frame(table: AngleData, frame: int | None) -> Mapping[str, float | None] | None:
+    """Angle name -> value at ``frame`` (None for a missing sample), or None outside the trial."""
+    row = values_at_frame_array(table.frames, table.values, frame)
+    if row is None:
+        return None
+    return dict(zip(table.names, _nan_to_none(row), strict=True))

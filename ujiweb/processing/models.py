@@ -1,0 +1,158 @@
+"""Processing runs and what they produce.
+
+A run computes one session with one set of parameters. Reprocessing creates a new run; the
+results of earlier runs stay. A run's inputs (which stored files, their SHA-256) are fixed
+when it is created, so replacing a file later never changes what an earlier run means.
+"""
+
+from __future__ import annotations
+
+import uuid
+
+from django.conf import settings
+from django.db import models
+
+from ujiweb.studies.models import Session, StoredFile, Trial
+
+
+class RunStatus(models.TextChoices):
+    QUEUED = "queued", "Queued"
+    RUNNING = "running", "Running"
+    SUCCEEDED = "succeeded", "Succeeded"
+    FAILED = "failed", "Failed"
+
+
+ACTIVE_STATUSES = (RunStatus.QUEUED, RunStatus.RUNNING)
+
+
+class ProcessingRun(models.Model):
+    LAB_LOOKUP = "session__subject__lab"
+
+    public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
+    session = models.ForeignKey(Session, on_delete=models.CASCADE, related_name="runs")
+    status = models.CharField(max_length=16, choices=RunStatus.choices, default=RunStatus.QUEUED)
+    progress = models.FloatField(default=0.0, help_text="0 to 1.")
+    stage = models.CharField(max_length=200, blank=True, help_text="What the worker is doing.")
+    error = models.TextField(blank=True, help_text="Shown to the user when the run failed.")
+    error_detail = models.TextField(blank=True, help_text="For administrators only.")
+    # kinematics.pipeline.ProcessOptions as a dict.
+    parameters = models.JSONField(default=dict)
+    code_version = models.CharField(max_length=100, blank=True)
+    # [{"role": "ref1"|"ref2"|"task", "trial": uuid|None, "file": uuid, "name", "sha256"}]
+    inputs = models.JSONField(default=list)
+    input_checksums = models.JSONField(default=dict, help_text="File name to SHA-256.")
+    # Seconds spent per stage: queued, read, compute, write, store, total.
+    timings = models.JSONField(default=dict, blank=True)
+    attempts = models.PositiveIntegerField(default=0, help_text="Claims by a worker.")
+    worker = models.CharField(max_length=200, blank=True, help_text="host:pid of the claim.")
+    # Set on each claim; only the holder of the current token may write progress or results.
+    claim_token = models.UUIDField(null=True, blank=True)
+    heartbeat_at = models.DateTimeField(null=True, blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+    started_at = models.DateTimeField(null=True, blank=True)
+    finished_at = models.DateTimeField(null=True, blank=True)
+    created_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL, related_name="+"
+    )
+    report = models.ForeignKey(
+        StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+    model_file = models.ForeignKey(
+        StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+
+    class Meta:
+        ordering = ["-created_at"]
+        indexes = [models.Index(fields=["status", "heartbeat_at"])]
+        constraints = [
+            # One queued or running run per session: a second click on "re-run" is refused
+            # instead of computing the same thing twice in parallel.
+            models.UniqueConstraint(
+                fields=["session"],
+                condition=models.Q(status__in=["queued", "running"]),
+                name="run_one_active_per_session",
+            ),
+            models.CheckConstraint(
+                condition=models.Q(status__in=RunStatus.values), name="run_status_valid"
+            ),
+            models.CheckConstraint(
+                condition=models.Q(progress__gte=0.0, progress__lte=1.0),
+                name="run_progress_0_1",
+            ),
+        ]
+
+    def __str__(self) -> str:
+        return f"run {self.public_id} ({self.status})"
+
+    @property
+    def is_active(self) -> bool:
+        return self.status in ACTIVE_STATUSES
+
+
+class TrialResult(models.Model):
+    """The outputs of one trial in one run."""
+
+    LAB_LOOKUP = "run__session__subject__lab"
+
+    public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
+    run = models.ForeignKey(ProcessingRun, on_delete=models.CASCADE, related_name="trial_results")
+    trial = models.ForeignKey(Trial, on_delete=models.CASCADE, related_name="results")
+    name = models.CharField(max_length=255, help_text="Task name in the output files.")
+    n_frames = models.PositiveIntegerField()
+    rate_hz = models.FloatField()
+    first_frame = models.IntegerField()
+    angles = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
+    angles_csv = models.ForeignKey(
+        StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+    mot = models.ForeignKey(
+        StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+    trc = models.ForeignKey(
+        StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+    qc = models.JSONField(default=dict, blank=True)
+
+    class Meta:
+        ordering = ["run", "trial__position"]
+        constraints = [
+            models.UniqueConstraint(fields=["run", "trial"], name="trialresult_one_per_run_trial"),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.name} ({self.run.public_id})"
+
+
+class AngleSummary(models.Model):
+    """Summary of one angle over one trial, in degrees, for queries across trials.
+
+    Statistics ignore missing samples; they are None when the angle is missing throughout.
+    """
+
+    LAB_LOOKUP = "trial_result__run__session__subject__lab"
+
+    trial_result = models.ForeignKey(
+        TrialResult, on_delete=models.CASCADE, related_name="summaries"
+    )
+    angle = models.CharField(max_length=64)
+    group = models.CharField(max_length=16)
+    minimum = models.FloatField(null=True)
+    maximum = models.FloatField(null=True)
+    mean = models.FloatField(null=True)
+    range_of_motion = models.FloatField(null=True)
+    event_frame = models.IntegerField(null=True, blank=True)
+    value_at_event = models.FloatField(null=True, blank=True)
+    n_valid = models.PositiveIntegerField(help_text="Frames with a value.")
+    n_filled = models.PositiveIntegerField(help_text="Frames whose value uses a filled marker.")
+
+    class Meta:
+        ordering = ["trial_result", "id"]
+        indexes = [models.Index(fields=["angle"])]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["trial_result", "angle"], name="anglesummary_one_per_angle"
+            ),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.angle}: {self.minimum}..{self.maximum}"

@@ -1,0 +1,169 @@
+"""Reads on runs and results, always scoped through the access policy.
+
+Every function takes the requesting user first; single objects raise Http404 when missing or
+in a lab the user cannot see.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from django.db import models
+
+from ujiweb.labs import policy
+from ujiweb.labs.models import Lab
+from ujiweb.labs.policy import Action
+from ujiweb.processing import formats
+from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.studies.models import Session, Trial
+
+
+def runs_of(user, session: Session) -> models.QuerySet[ProcessingRun]:
+    """Every run of ``session``, newest first."""
+    policy.require(user, Action.VIEW, session)
+    return session.runs.order_by("-created_at")
+
+
+def run_for(user, public_id, action: Action = Action.VIEW) -> ProcessingRun:
+    return policy.get_or_404(
+        user,
+        action,
+        ProcessingRun.objects.select_related("session__subject__lab", "report", "model_file"),
+        public_id=public_id,
+    )
+
+
+def latest_run(user, session: Session) -> ProcessingRun | None:
+    """The newest run of ``session`` whatever its status."""
+    return runs_of(user, session).first()
+
+
+def latest_succeeded_run(user, session: Session) -> ProcessingRun | None:
+    """The newest run with results (what the session page shows while a re-run is queued)."""
+    return runs_of(user, session).filter(status=RunStatus.SUCCEEDED).first()
+
+
+@dataclass(frozen=True)
+class RunProgress:
+    """What a progress bar polls for: cheap, JSON-ready through :meth:`as_dict`."""
+
+    id: str
+    status: str
+    progress: float
+    stage: str
+    error: str
+    attempts: int
+    finished: bool
+
+    def as_dict(self) -> dict:
+        return self.__dict__.copy()
+
+
+def run_progress(user, public_id) -> RunProgress:
+    run = run_for(user, public_id)
+    return RunProgress(
+        id=str(run.public_id),
+        status=run.status,
+        progress=run.progress,
+        stage=run.stage,
+        error=run.error,
+        attempts=run.attempts,
+        finished=run.status in (RunStatus.SUCCEEDED, RunStatus.FAILED),
+    )
+
+
+def trial_results_of(user, run: ProcessingRun) -> models.QuerySet[TrialResult]:
+    """The results of ``run`` in trial order, with their trial and files loaded."""
+    policy.require(user, Action.VIEW, run)
+    return run.trial_results.select_related("trial", "angles", "angles_csv", "mot", "trc").order_by(
+        "trial__position"
+    )
+
+
+def trial_result_for(user, public_id) -> TrialResult:
+    return policy.get_or_404(
+        user,
+        Action.VIEW,
+        TrialResult.objects.select_related(
+            "trial", "run__session__subject__lab", "angles", "angles_csv", "mot", "trc"
+        ),
+        public_id=public_id,
+    )
+
+
+def latest_result_of_trial(user, trial: Trial) -> TrialResult | None:
+    """The trial's result from the newest succeeded run that has one."""
+    policy.require(user, Action.VIEW, trial)
+    return (
+        trial.results.filter(run__status=RunStatus.SUCCEEDED)
+        .select_related("run", "angles", "angles_csv", "mot", "trc")
+        .order_by("-run__created_at")
+        .first()
+    )
+
+
+def summaries_of(user, result: TrialResult) -> models.QuerySet[AngleSummary]:
+    """Per-angle summaries of one trial result, in angle-dictionary order."""
+    policy.require(user, Action.VIEW, result)
+    return result.summaries.order_by("id")
+
+
+def summaries_for(
+    user,
+    *,
+    lab: Lab | None = None,
+    angle: str | None = None,
+    grasp_type: int | None = None,
+    latest_only: bool = True,
+) -> models.QuerySet[AngleSummary]:
+    """Summaries across trials of the user's labs, for queries and pooled analyses.
+
+    With ``latest_only`` only results of each session's newest succeeded run count.
+    """
+    qs = policy.scope(
+        user,
+        Action.VIEW,
+        AngleSummary.objects.select_related(
+            "trial_result__trial__session__subject", "trial_result__run"
+        ),
+    ).filter(trial_result__run__status=RunStatus.SUCCEEDED)
+    if lab is not None:
+        qs = qs.filter(trial_result__run__session__subject__lab=lab)
+    if angle is not None:
+        qs = qs.filter(angle=angle)
+    if grasp_type is not None:
+        qs = qs.filter(trial_result__trial__grasp_type=grasp_type)
+    if latest_only:
+        newest = (
+            ProcessingRun.objects.filter(
+                session=models.OuterRef("trial_result__run__session"),
+                status=RunStatus.SUCCEEDED,
+            )
+            .order_by("-created_at")
+            .values("pk")[:1]
+        )
+        qs = qs.filter(trial_result__run=models.Subquery(newest))
+    return qs
+
+
+def angle_data(user, result: TrialResult) -> formats.AngleData:
+    """The angle table and markers of one trial result (one storage read)."""
+    policy.require(user, Action.VIEW, result)
+    with result.angles.file.open("rb") as f:
+        return formats.read_angle_table(f.read())
+
+
+def angle_values(
+    user, result: TrialResult, names: list[str] | None = None
+) -> tuple[list[str], np.ndarray, bytes]:
+    """``(names, frames, payload)``: the chosen angles as float32 little-endian bytes.
+
+    The payload is angle-major: ``len(names)`` blocks of ``n_frames`` values, NaN where
+    missing. Unknown names are dropped; ``names=None`` keeps every angle.
+    """
+    data = angle_data(user, result)
+    keep = list(data.names) if names is None else [n for n in names if n in data.names]
+    idx = [data.names.index(n) for n in keep]
+    payload = np.ascontiguousarray(data.values[:, idx].T, dtype="<f4").tobytes()
+    return keep, data.frames, payload

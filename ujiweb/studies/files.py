@@ -1,0 +1,157 @@
+"""Storing files byte for byte, and staging them where the kinematics readers can open them.
+
+An upload is streamed once: to a temporary file (for the readers) while its size and SHA-256
+are computed. Only when every file of a session passes the checks is it copied, unchanged, to
+the storage backend under ``labs/<lab>/uploads/<file>/<name>``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import mimetypes
+import re
+import shutil
+import tempfile
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from django.core.files import File
+from django.core.files.storage import default_storage
+
+from ujiweb.labs.models import Lab
+from ujiweb.studies.models import FileKind, StoredFile
+
+CHUNK = 1024 * 1024
+
+
+@dataclass(frozen=True)
+class StagedFile:
+    """An upload copied to a local temporary path."""
+
+    name: str  # the name the user gave the file
+    path: Path
+    size: int
+    sha256: str
+
+
+def safe_name(name: str) -> str:
+    """A file name safe on every storage backend, keeping the extension."""
+    base = Path(name).name or "file"
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", base).strip("._") or "file"
+    return cleaned[:150]
+
+
+def stage(upload: File, directory: Path, *, prefix: str) -> StagedFile:
+    """Stream ``upload`` to ``directory`` and hash it on the way."""
+    name = Path(upload.name or "file").name
+    path = directory / f"{prefix}__{safe_name(name)}"
+    digest = hashlib.sha256()
+    size = 0
+    if hasattr(upload, "seek"):
+        try:
+            upload.seek(0)
+        except (OSError, ValueError):
+            pass
+    with path.open("wb") as out:
+        for chunk in upload.chunks(CHUNK):
+            digest.update(chunk)
+            size += len(chunk)
+            out.write(chunk)
+    return StagedFile(name=name, path=path, size=size, sha256=digest.hexdigest())
+
+
+@contextmanager
+def staging_dir() -> Iterator[Path]:
+    path = Path(tempfile.mkdtemp(prefix="ujiweb-"))
+    try:
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def digest_of(path: Path) -> tuple[int, str]:
+    """``(size, SHA-256 hex)`` of a local file."""
+    digest = hashlib.sha256()
+    size = 0
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(CHUNK), b""):
+            digest.update(chunk)
+            size += len(chunk)
+    return size, digest.hexdigest()
+
+
+def put(path: Path, *, lab: Lab, folder: str, name: str) -> str:
+    """Copy a local file to ``labs/<lab>/<folder>/<name>`` in the storage backend.
+
+    Returns the name the backend chose (it never overwrites: a taken name gets a suffix).
+    """
+    target = f"labs/{lab.public_id}/{folder}/{safe_name(name)}"
+    with path.open("rb") as f:
+        return default_storage.save(target, File(f))
+
+
+def store_path(
+    path: Path,
+    *,
+    lab: Lab,
+    kind: str,
+    name: str,
+    folder: str,
+    created_by=None,
+    parse_summary: dict | None = None,
+    sha256: str | None = None,
+    own_folder: bool = False,
+) -> StoredFile:
+    """Copy a local file to the storage backend under ``labs/<lab>/<folder>/`` and record it.
+
+    With ``own_folder`` the file goes to ``<folder>/<its public id>/`` so that two uploads
+    of one name never collide. The caller owns the transaction: the row is written in the
+    caller's, the bytes are not transactional (an aborted transaction leaves an unreferenced
+    file, never a row without bytes).
+    """
+    if sha256 is None:
+        size, sha256 = digest_of(path)
+    else:
+        size = path.stat().st_size
+    public_id = uuid.uuid4()
+    if own_folder:
+        folder = f"{folder}/{public_id}"
+    saved = put(path, lab=lab, folder=folder, name=name)
+    return StoredFile.objects.create(
+        public_id=public_id,
+        lab=lab,
+        kind=FileKind(kind),
+        file=saved,
+        original_name=name,
+        size=size,
+        sha256=sha256,
+        content_type=content_type_of(name),
+        parse_summary=parse_summary or {},
+        created_by=created_by,
+    )
+
+
+def content_type_of(name: str) -> str:
+    if name.endswith((".mot", ".trc", ".osim")):
+        return "text/plain" if not name.endswith(".osim") else "application/xml"
+    return mimetypes.guess_type(name)[0] or "application/octet-stream"
+
+
+def fetch(stored: StoredFile, directory: Path, *, prefix: str) -> Path:
+    """Copy a stored file to ``directory`` (a worker reads its inputs from local paths)."""
+    path = directory / f"{prefix}__{safe_name(stored.original_name)}"
+    with stored.file.open("rb") as src, path.open("wb") as out:
+        shutil.copyfileobj(src, out, CHUNK)
+    return path
+
+
+def delete_quietly(names: list[str]) -> None:
+    """Remove stored bytes whose rows were never committed."""
+    for name in names:
+        try:
+            default_storage.delete(name)
+        except OSError:
+            pass

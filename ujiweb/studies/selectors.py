@@ -1,0 +1,71 @@
+"""Reads on subjects, sessions, trials and files, always scoped through the access policy.
+
+Every function takes the requesting user first. Lists return querysets the pages may filter
+further; single objects are looked up by public id and raise Http404 when the object does
+not exist *or* belongs to a lab the user cannot see.
+"""
+
+from __future__ import annotations
+
+from django.db import models
+
+from ujiweb.labs import policy
+from ujiweb.labs.models import Lab
+from ujiweb.labs.policy import Action
+from ujiweb.studies.models import Session, StoredFile, Subject, Trial
+
+
+def subjects_for(user, *, lab: Lab | None = None) -> models.QuerySet[Subject]:
+    """Subjects of the user's labs (of ``lab`` only, when given), by code."""
+    qs = policy.scope(user, Action.VIEW, Subject.objects.select_related("lab"))
+    if lab is not None:
+        qs = qs.filter(lab=lab)
+    return qs.annotate(n_sessions=models.Count("sessions")).order_by("lab__name", "code")
+
+
+def subject_for(user, public_id, action: Action = Action.VIEW) -> Subject:
+    return policy.get_or_404(
+        user, action, Subject.objects.select_related("lab"), public_id=public_id
+    )
+
+
+def sessions_for(
+    user, *, lab: Lab | None = None, subject: Subject | None = None
+) -> models.QuerySet[Session]:
+    """Sessions of the user's labs, newest first, with their subject and trial count."""
+    qs = policy.scope(user, Action.VIEW, Session.objects.select_related("subject__lab"))
+    if lab is not None:
+        qs = qs.filter(subject__lab=lab)
+    if subject is not None:
+        qs = qs.filter(subject=subject)
+    return qs.annotate(n_trials=models.Count("trials"))
+
+
+def session_for(user, public_id, action: Action = Action.VIEW) -> Session:
+    """One session with its subject, lab, Ref1 and Ref2 loaded."""
+    return policy.get_or_404(
+        user,
+        action,
+        Session.objects.select_related("subject__lab", "ref1", "ref2"),
+        public_id=public_id,
+    )
+
+
+def trials_of(user, session: Session) -> models.QuerySet[Trial]:
+    """The trials of ``session`` in upload order, with their files."""
+    policy.require(user, Action.VIEW, session)
+    return session.trials.select_related("file").order_by("position")
+
+
+def trial_for(user, public_id, action: Action = Action.VIEW) -> Trial:
+    return policy.get_or_404(
+        user,
+        action,
+        Trial.objects.select_related("session__subject__lab", "file"),
+        public_id=public_id,
+    )
+
+
+def file_for(user, public_id) -> StoredFile:
+    """A stored file (upload or result) the user may download."""
+    return policy.get_or_404(user, Action.VIEW, StoredFile.objects.all(), public_id=public_id)

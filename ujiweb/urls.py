@@ -1,0 +1,15 @@
+"""Root URLs: admin, file downloads (access-checked), and the pages at the root."""
+
+import importlib.util
+
+from django.contrib import admin
+from django.urls import include, path
+
+urlpatterns = [
+    path("admin/", admin.site.urls),
+    path("files/", include("ujiweb.processing.urls")),
+]
+
+# The pages; guarded only while that module is being written alongside this one.
+if importlib.util.find_spec("ujiweb.web.urls") is not None:
+    urlpatterns.append(path("", include("ujiweb.web.urls")))
