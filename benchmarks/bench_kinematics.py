@@ -1,0 +1,97 @@
+"""Speed of the kinematics core on a 10-minute, 100 Hz task (60,000 frames).
+
+Prints, without asserting anything:
+- frames per second of the angle computation alone (canonical markers -> all hand angles),
+- the end-to-end ``process`` time (read Ref1, Ref2 and the task, compute, write .mot,
+  _angles.csv, .trc and report.json) and its ratio to the time ``pandas.read_csv`` takes
+  just to parse the task file.
+
+Usage: python benchmarks/bench_kinematics.py [--minutes 10] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from kinematics import pipeline
+from kinematics.frames import mirror
+from kinematics.hand import hand_angles
+from kinematics.simulate import simulate_session, write_session
+
+
+def best_of(repeat: int, fn) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def header_lines(path: Path) -> int:
+    """Lines before the Trajectories data rows (title, rate, names, components, units)."""
+    with path.open(encoding="utf-8-sig") as fh:
+        lines = fh.read().splitlines()
+    start = next(i for i, line in enumerate(lines) if line.strip().startswith("Trajectories"))
+    return start + 5
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+
+    sim = simulate_session(seed=0, duration_s=args.minutes * 60)
+    n = sim.task.n_frames
+    options = pipeline.ProcessOptions()
+    result = pipeline.process_session(sim.ref1, sim.ref2, [sim.task], options)
+    task = result.tasks[0]
+    points = mirror(task.markers) if result.side == "left" else task.markers
+    t_angles = best_of(args.repeat, lambda: hand_angles(points, result.reference))
+    print(
+        f"task: {n} frames, {len(sim.task.markers)} markers, "
+        f"{len(sim.task.model_outputs)} model outputs"
+    )
+    print(f"angle computation: {t_angles * 1e3:.1f} ms, {n / t_angles:,.0f} frames/s")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = write_session(sim, Path(tmp) / "in")
+        task_file = files["task"]
+        skip = header_lines(task_file)
+        t_pandas = best_of(args.repeat, lambda: pd.read_csv(task_file, skiprows=skip, header=None))
+        size_mb = task_file.stat().st_size / 1e6
+
+        def end_to_end() -> None:
+            ref1 = pipeline.read(Path(tmp) / "in" / "ref1.csv")
+            ref2 = pipeline.read(Path(tmp) / "in" / "ref2.csv")
+            t = pipeline.read(task_file)
+            res = pipeline.process_session(ref1, ref2, [t], options)
+            pipeline.write_outputs(res, Path(tmp) / "out")
+
+        stages = {}
+        t0 = time.perf_counter()
+        t = pipeline.read(task_file)
+        stages["read task"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = pipeline.process_session(sim.ref1, sim.ref2, [t], options)
+        stages["process_session"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        pipeline.write_outputs(res, Path(tmp) / "out")
+        stages["write outputs"] = time.perf_counter() - t0
+        t_total = best_of(args.repeat, end_to_end)
+
+    print(f"task file: {size_mb:.1f} MB; pandas.read_csv parse: {t_pandas:.3f} s")
+    for k, v in stages.items():
+        print(f"  {k}: {v:.3f} s")
+    print(f"end-to-end process: {t_total:.3f} s = {t_total / t_pandas:.2f} x the parse floor")
+    print(f"(stage figures are one run; totals are the best of {args.repeat})")
+
+
+if __name__ == "__main__":
+    main()
