@@ -1,0 +1,160 @@
+"""The command line as other programs call it: exact forms, outputs, exit statuses."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kinematics import angles
+from kinematics.io.mot import read_mot
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "kinematics", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        check=False,
+    )
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("sim")
+    done = run("simulate", "--out", str(out), "--seed", "3")
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_simulate_writes_a_session_with_its_true_angles(simulated):
+    names = {p.name for p in simulated.iterdir()}
+    assert {"ref1.csv", "ref2.csv", "grasp.csv", "grasp_true_angles.csv"} <= names
+
+
+def test_process_writes_mot_angles_trc_and_report_that_match_the_truth(simulated, tmp_path):
+    out = tmp_path / "out"
+    done = run(
+        "process",
+        "--ref1",
+        str(simulated / "ref1.csv"),
+        "--ref2",
+        str(simulated / "ref2.csv"),
+        "--task",
+        str(simulated / "grasp.csv"),
+        "--out",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert {"grasp.mot", "grasp_angles.csv", "grasp.trc", "report.json"} <= {
+        p.name for p in out.iterdir()
+    }
+    columns, values = read_mot(out / "grasp.mot")
+    assert list(columns) == ["time", *angles.MOT_ARM_COLUMNS, *angles.MOT_HAND_COLUMNS]
+    truth = np.genfromtxt(simulated / "grasp_true_angles.csv", delimiter=",", names=True)
+    for name in ("mcp2_flexion", "pip4_flexion", "cmc1_abduction", "mcp5_abduction"):
+        got = values[:, list(columns).index(name)]
+        # The files hold a fixed number of decimals: compare at the written precision.
+        np.testing.assert_allclose(got, truth[name], atol=0.01)
+    report = json.loads((out / "report.json").read_text())
+    assert set(report["input_checksums"]) == {"ref1.csv", "ref2.csv", "grasp.csv"}
+    assert report["parameters"]["max_gap"] == 10
+    assert report["tasks"][0]["wrist_source"] == "vicon"
+
+
+def test_process_with_a_missing_required_marker_exits_2_with_one_line_naming_it(
+    simulated, tmp_path
+):
+    lines = (simulated / "ref1.csv").read_text().splitlines()
+    names_row = next(i for i, line in enumerate(lines) if ":CMC2" in line)
+    lines[names_row] = lines[names_row].replace(":CMC2", ":XYZ2")
+    broken = tmp_path / "ref1.csv"
+    broken.write_text("\n".join(lines) + "\n")
+    done = run(
+        "process",
+        "--ref1",
+        str(broken),
+        "--ref2",
+        str(simulated / "ref2.csv"),
+        "--task",
+        str(simulated / "grasp.csv"),
+        "--out",
+        str(tmp_path / "o"),
+    )
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert "ref1.csv" in done.stderr and "CMC2" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("content", [b"", b"\x00\x01\x02garbage\xff", b"hello,world\n1,2\n"])
+def test_unreadable_files_exit_2_naming_the_file(simulated, tmp_path, content):
+    bad = tmp_path / "task.csv"
+    bad.write_bytes(content)
+    done = run(
+        "process",
+        "--ref1",
+        str(simulated / "ref1.csv"),
+        "--ref2",
+        str(simulated / "ref2.csv"),
+        "--task",
+        str(bad),
+        "--out",
+        str(tmp_path / "o"),
+    )
+    assert done.returncode == 2
+    assert "task.csv" in done.stderr and "Traceback" not in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_missing_file_exits_2(tmp_path):
+    done = run("inspect", str(tmp_path / "nope.csv"))
+    assert done.returncode == 2 and "nope.csv" in done.stderr
+
+
+def test_inspect_prints_the_promised_json_keys(simulated):
+    done = run("inspect", str(simulated / "grasp.csv"))
+    assert done.returncode == 0, done.stderr
+    info = json.loads(done.stdout)
+    assert {
+        "format",
+        "rate_hz",
+        "first_frame",
+        "n_frames",
+        "units",
+        "subjects",
+        "markers",
+        "model_outputs",
+    } <= set(info)
+    assert info["rate_hz"] == 100 and info["units"] == "mm"
+    marker = info["markers"][0]
+    assert {"name", "subject", "missing_frames", "longest_gap"} <= set(marker)
+    assert {m["name"] for m in info["model_outputs"]} >= {
+        "RShoulderAngles",
+        "RElbowAngles",
+        "RWristAngles",
+    }
+
+
+def test_process_on_a_left_hand_without_cmc34_interpolates_and_succeeds(tmp_path):
+    sim = tmp_path / "sim"
+    assert run("simulate", "--out", str(sim), "--hand", "left", "--omit-cmc34").returncode == 0
+    done = run(
+        "process",
+        "--ref1",
+        str(sim / "ref1.csv"),
+        "--ref2",
+        str(sim / "ref2.csv"),
+        "--task",
+        str(sim / "grasp.csv"),
+        "--out",
+        str(tmp_path / "out"),
+        "--cmc34",
+        "auto",
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["side"] == "left" and report["cmc34"] == "interpolate"
