@@ -40,11 +40,20 @@ its markers define, so the default hand obeys these rules:
   metacarpal's X–Y plane and its normal is the metacarpal's +Z; MCP1B sits on that normal
   (``mcp1b_angle_deg = 0``).
 
-Options break the rules on purpose: ``cmc45_amplitude_deg`` (CMC4/CMC5 flexion moves MCP4
-and MCP5, so the aux vectors of metacarpals 3–5 are no longer their frames' Z),
-``mcp1b_angle_deg`` (MCP1B off the plane normal: MCP1 and IP1 inexact) and
-``cmc34_offset_mm`` (CMC3/CMC4 moved off the interpolation line, by default dorsally along −X of
-their own metacarpal frames: exact with the measured markers, inexact when interpolated).
+Options break the rules on purpose:
+
+- ``cmc45_amplitude_deg``: CMC4/CMC5 flexion moves MCP4 and MCP5, so the aux vectors of
+  metacarpals 3–5 turn away from their frames' Z; the recovered metacarpal frames are then
+  off by a varying turn about their own long axes (MCP3–5, PIP/DIP3–5, CMC4/5 and the UJI
+  wrist axial rotation are inexact).
+- ``mcp1b_angle_deg``: MCP1B off the plane normal. MCP1B − MCP1A stays perpendicular to the
+  thumb metacarpal, so that frame (and CMC1) stays exact, but not to the proximal phalanx:
+  MCP1 axial rotation and the IP1 angles are inexact; MCP1 flexion/abduction stay exact.
+- ``cmc34_offset_mm``: CMC3/CMC4 off the interpolation line (by default dorsally, along −X
+  of their own metacarpal frames, which keeps every frame exact with the measured markers).
+  Interpolated markers give metacarpal 3/4 frames off by a turn that is constant in the
+  palm; it cancels in ``T_ref⁻¹ @ T`` wherever the metacarpal is the proximal segment, so it
+  shows only in the angles into metacarpal 3/4 (the UJI wrist; CMC4 once it flexes).
 
 Left hands are generated as right hands and every marker is mirrored through the lab plane
 x = 0 (deliberately not the plane the recovery mirrors through).
