@@ -467,6 +467,7 @@ def simulate_session(
     cmc45_amplitude_deg: float = 0.0,
     mcp1b_angle_deg: float = 0.0,
     cmc34_offset_mm: float | Sequence[float] = 0.0,
+    axial: bool = True,
 ) -> SimulatedSession:
     """Generate Ref1, Ref2 and one task of a synthetic subject, with the true angles.
 
@@ -499,6 +500,10 @@ def simulate_session(
         the line); three numbers are a displacement in those frames (X volar, Y proximal,
         Z radial). Metacarpals 3 and 4 are the frames the displaced markers define, and the
         palm hangs from metacarpal 3 as always.
+    axial : bool
+        False holds every axial rotation of the task (``*_rotation``: CMC1 and the UJI
+        wrist) at 0, for models without axial coordinates such as the OpenSim model. The
+        amplitudes are still drawn, so a seed gives the same hand and the same other angles.
 
     Returns
     -------
@@ -533,6 +538,8 @@ def simulate_session(
     )
     geo = _geometry(geo_rng, offset, float(mcp1b_angle_deg))
     amplitudes = _grasp_amplitudes(task_rng, float(cmc45_amplitude_deg))
+    if not axial:
+        amplitudes = {k: 0.0 if k.endswith("_rotation") else v for k, v in amplitudes.items()}
     timing = _timings(task_rng, amplitudes)
     pronation_timing = _timings(task_rng, ["pronation"])["pronation"]
 
@@ -586,6 +593,7 @@ def simulate_session(
         "cmc45_amplitude_deg": float(cmc45_amplitude_deg),
         "mcp1b_angle_deg": float(mcp1b_angle_deg),
         "cmc34_offset_mm": [float(v) for v in offset],
+        "axial": bool(axial),
         "mirror_plane": "x = 0" if hand == "left" else None,
         "geometry": _geometry_record(geo),
         "grasp_amplitudes_deg": amplitudes if posture == "grasp" else {},
