@@ -142,8 +142,7 @@ def markers_body(
     pts = np.asarray(points)
     if pts.ndim != 3 or pts.shape[1:] != (len(names), 3) or pts.shape[0] != len(frames):
         raise ValueError(
-            f"marker positions: expected shape ({len(frames)}, {len(names)}, 3); "
-            f"found {pts.shape}"
+            f"marker positions: expected shape ({len(frames)}, {len(names)}, 3); found {pts.shape}"
         )
     if step < 1:
         raise ValueError(f"frame step: expected a whole number >= 1; found {step}")

@@ -1,0 +1,197 @@
+"""The upload form, the replace-a-file form, and their translation into service inputs.
+
+Django forms check types and ranges field by field; everything about the files themselves
+(readable, markers, units, frame rates) is the job of the studies service, whose problems
+come back per file and are attached here to the field they concern.
+"""
+
+from __future__ import annotations
+
+from django import forms
+from django.utils import timezone
+
+from kinematics.markers import builtin_profiles
+from kinematics.pipeline import ProcessOptions
+from ujiweb.studies.models import (
+    FEIX_CHOICES,
+    Cmc34Mode,
+    Handedness,
+    Sex,
+    Side,
+    Subject,
+)
+from ujiweb.studies.services import SubjectSpec, TrialUpload, UploadRejected
+
+NEW_SUBJECT = ""
+
+
+class SubjectChoice(forms.ModelChoiceField):
+    def label_from_instance(self, obj: Subject) -> str:
+        return f"{obj.code} ({obj.lab.name})"
+
+
+class SessionUploadForm(forms.Form):
+    lab = forms.ModelChoiceField(queryset=None, empty_label=None, label="Lab")
+    subject = SubjectChoice(
+        queryset=None,
+        required=False,
+        empty_label="New subject…",
+        label="Subject",
+        to_field_name="public_id",
+    )
+    # The "new subject" branch (the seed paper's Table 1 fields).
+    subject_code = forms.CharField(
+        max_length=64, required=False, label="Code", help_text="A pseudonym, never a name."
+    )
+    sex = forms.ChoiceField(choices=Sex.choices, initial=Sex.UNSPECIFIED, required=False)
+    age_years = forms.IntegerField(min_value=0, max_value=130, required=False, label="Age")
+    handedness = forms.ChoiceField(
+        choices=Handedness.choices, initial=Handedness.UNSPECIFIED, required=False
+    )
+    hand_length_mm = forms.FloatField(
+        min_value=0.1, max_value=999, required=False, label="Hand length (mm)"
+    )
+    hand_breadth_mm = forms.FloatField(
+        min_value=0.1, max_value=999, required=False, label="Hand breadth (mm)"
+    )
+
+    date = forms.DateField(
+        initial=timezone.localdate, widget=forms.DateInput(attrs={"type": "date"})
+    )
+    protocol = forms.CharField(max_length=200, required=False, help_text="e.g. SHAP")
+    ref1 = forms.FileField(label="Ref1", help_text="Static reference: flat hand.")
+    ref2 = forms.FileField(label="Ref2", help_text="Static reference: thumb curled.")
+
+    side = forms.ChoiceField(choices=Side.choices, initial=Side.AUTO, label="Hand")
+    cmc34 = forms.ChoiceField(choices=Cmc34Mode.choices, initial=Cmc34Mode.AUTO, label="CMC3/CMC4")
+    max_gap = forms.IntegerField(
+        min_value=0, initial=ProcessOptions().max_gap, label="Fill gaps up to (frames)"
+    )
+    lowpass_hz = forms.FloatField(
+        min_value=0.01, required=False, label="Low-pass (Hz)", help_text="Empty: no filter."
+    )
+    profile = forms.ChoiceField(choices=(), required=False, label="Marker set")
+
+    def __init__(self, *args, labs, subjects, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fields["lab"].queryset = labs
+        self.fields["subject"].queryset = subjects
+        self.fields["profile"].choices = [("", "Default (canonical names)")] + [
+            (name, name) for name in builtin_profiles()
+        ]
+        if len(labs) == 1:
+            self.fields["lab"].initial = labs[0]
+
+    def clean(self):
+        data = super().clean()
+        if data.get("subject") is None and not (data.get("subject_code") or "").strip():
+            self.add_error("subject_code", "Choose a subject, or give the new subject a code.")
+        return data
+
+    def subject_input(self) -> Subject | SubjectSpec:
+        data = self.cleaned_data
+        if data["subject"] is not None:
+            return data["subject"]
+        return SubjectSpec(
+            code=data["subject_code"].strip(),
+            sex=data["sex"] or Sex.UNSPECIFIED,
+            age_years=data["age_years"],
+            handedness=data["handedness"] or Handedness.UNSPECIFIED,
+            hand_length_mm=data["hand_length_mm"],
+            hand_breadth_mm=data["hand_breadth_mm"],
+        )
+
+    def options(self) -> ProcessOptions:
+        data = self.cleaned_data
+        return ProcessOptions(
+            side=data["side"],
+            cmc34=data["cmc34"],
+            max_gap=data["max_gap"],
+            lowpass_hz=data["lowpass_hz"],
+            profile=data["profile"] or None,
+        )
+
+
+class TaskForm(forms.Form):
+    file = forms.FileField(label="Task file")
+    label = forms.CharField(
+        max_length=200, required=False, label="Task", help_text="Empty: the file name."
+    )
+    grasp_type = forms.TypedChoiceField(
+        choices=[("", "—")] + FEIX_CHOICES,
+        coerce=int,
+        empty_value=None,
+        required=False,
+        label="Grasp (Feix)",
+    )
+    object_name = forms.CharField(max_length=200, required=False, label="Object")
+    repetition = forms.IntegerField(min_value=1, initial=1, label="Repetition")
+
+    def upload(self) -> TrialUpload:
+        d = self.cleaned_data
+        return TrialUpload(
+            file=d["file"],
+            label=d["label"].strip(),
+            grasp_type=d["grasp_type"],
+            object_name=d["object_name"].strip(),
+            repetition=d["repetition"],
+        )
+
+
+class BaseTaskFormSet(forms.BaseFormSet):
+    def kept_forms(self) -> list[TaskForm]:
+        """Filled-in rows, not deleted, in order: trial i of the service is kept_forms()[i]."""
+        return [
+            f
+            for f in self.forms
+            if f.has_changed() and not (self.can_delete and self._should_delete_form(f))
+        ]
+
+    def clean(self):
+        super().clean()
+        if not any(self.errors) and not self.kept_forms():
+            raise forms.ValidationError("Add at least one task file.")
+
+
+TaskFormSet = forms.formset_factory(
+    TaskForm, formset=BaseTaskFormSet, extra=1, can_delete=True, max_num=100
+)
+
+
+def attach_problems(form: forms.Form, tasks: BaseTaskFormSet, error: UploadRejected) -> None:
+    """Show each problem of the service next to the field or task row it concerns."""
+    rows = tasks.kept_forms()
+    for p in error.problems:
+        if p.field in ("ref1", "ref2"):
+            form.add_error(p.field, p.message)
+        elif p.field.startswith("trials."):
+            index = int(p.field.split(".", 1)[1])
+            if index < len(rows):
+                rows[index].add_error("file", p.message)
+            else:
+                form.add_error(None, p.message)
+        elif p.field == "subject":
+            field = "subject_code" if form.cleaned_data.get("subject") is None else "subject"
+            form.add_error(field, p.message)
+        else:
+            form.add_error(None, p.message)
+
+
+class ReplaceFileForm(forms.Form):
+    """Replace Ref1, Ref2 or one task file of a session, then process it again."""
+
+    target = forms.ChoiceField(label="File to replace")
+    file = forms.FileField(label="New file")
+
+    def __init__(self, *args, trials, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.trials = {str(t.public_id): t for t in trials}
+        self.fields["target"].choices = [("ref1", "Ref1"), ("ref2", "Ref2")] + [
+            (key, f"Task {t.position + 1}: {t.label} ({t.file.original_name})")
+            for key, t in self.trials.items()
+        ]
+
+    def target_input(self):
+        """``"ref1"``, ``"ref2"`` or the Trial, as the service takes it."""
+        key = self.cleaned_data["target"]
+        return self.trials.get(key, key)

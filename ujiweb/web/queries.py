@@ -1,0 +1,215 @@
+"""What each page shows, composed from the apps' selectors (every read goes through them).
+
+Nothing here decides access: each function starts from objects a selector already returned
+for the user, or calls a selector that checks. The two exceptions to "selectors only" are
+marked: the dashboard's latest-run columns and the session's QC report, which the selectors
+do not provide yet.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+from django.db.models import OuterRef, Subquery
+
+from ujiweb.labs import selectors as labs
+from ujiweb.labs.models import Lab
+from ujiweb.labs.policy import Action
+from ujiweb.processing import selectors as processing
+from ujiweb.processing.models import AngleSummary, ProcessingRun, TrialResult
+from ujiweb.studies import selectors as studies
+from ujiweb.studies.models import Session, Subject, Trial
+from ujiweb.web import encoding, skeleton
+
+# --- dashboard ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SubjectRow:
+    subject: Subject
+    sessions: list[Session]  # each with run_status, run_progress, run_stage annotated
+
+
+@dataclass(frozen=True)
+class LabOverview:
+    lab: Lab
+    role: str | None
+    can_contribute: bool
+    subjects: list[SubjectRow]
+
+    @property
+    def n_sessions(self) -> int:
+        return sum(len(s.sessions) for s in self.subjects)
+
+
+def _latest_run(column: str) -> Subquery:
+    # Not in the selectors yet: the newest run's columns next to each session, in one query.
+    newest = ProcessingRun.objects.filter(session=OuterRef("pk")).order_by("-created_at")
+    return Subquery(newest.values(column)[:1])
+
+
+def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
+    """The user's labs (or ``lab``), each with its subjects and their sessions' run status."""
+    lab_list = [lab] if lab is not None else list(labs.labs_for(user))
+    contribute = {lb.pk for lb in labs.labs_for(user, Action.CONTRIBUTE)}
+    sessions = (
+        studies.sessions_for(user, lab=lab)
+        .annotate(
+            run_status=_latest_run("status"),
+            run_progress=_latest_run("progress"),
+            run_stage=_latest_run("stage"),
+        )
+        .order_by("subject__code", "-date", "-created_at")
+    )
+    by_subject: dict[int, list[Session]] = {}
+    for s in sessions:
+        by_subject.setdefault(s.subject_id, []).append(s)
+    by_lab: dict[int, list[SubjectRow]] = {}
+    for subject in studies.subjects_for(user, lab=lab):
+        by_lab.setdefault(subject.lab_id, []).append(
+            SubjectRow(subject, by_subject.get(subject.pk, []))
+        )
+    return [
+        LabOverview(
+            lab=lb,
+            role=labs.role_in(user, lb),
+            can_contribute=lb.pk in contribute,
+            subjects=by_lab.get(lb.pk, []),
+        )
+        for lb in lab_list
+    ]
+
+
+def upload_choices(user):
+    """Labs the user may upload to, and their subjects (for the upload form)."""
+    lab_qs = labs.labs_for(user, Action.CONTRIBUTE)
+    subjects = studies.subjects_for(user).filter(lab__in=lab_qs)
+    return lab_qs, subjects
+
+
+# --- session page ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    trial: Trial
+    result: TrialResult | None
+
+
+@dataclass(frozen=True)
+class SessionPage:
+    session: Session
+    trials: list[TrialRow]
+    run: ProcessingRun | None  # the newest run, whatever its status
+    shown_run: ProcessingRun | None  # the newest succeeded run, whose results are shown
+    report: dict | None
+    can_contribute: bool
+    earlier_runs: list[ProcessingRun] = field(default_factory=list)
+
+    @property
+    def inputs(self) -> list[tuple[str, object]]:
+        """(role, StoredFile) of every uploaded file, Ref1 and Ref2 first."""
+        out: list[tuple[str, object]] = [("Ref1", self.session.ref1), ("Ref2", self.session.ref2)]
+        return out + [(f"Task {r.trial.position + 1}", r.trial.file) for r in self.trials]
+
+    @property
+    def run_active(self) -> bool:
+        return self.run is not None and self.run.is_active
+
+
+def _report(run: ProcessingRun | None) -> dict | None:
+    # The QC report is a stored JSON file of the run; no selector reads it yet.
+    if run is None or run.report is None:
+        return None
+    with run.report.file.open("rb") as f:
+        return json.load(f)
+
+
+def session_page(user, session: Session) -> SessionPage:
+    runs = list(processing.runs_of(user, session).select_related("report", "model_file"))
+    run = runs[0] if runs else None
+    shown = next((r for r in runs if r.status == "succeeded"), None)
+    results: dict[int, TrialResult] = {}
+    if shown is not None:
+        results = {r.trial_id: r for r in processing.trial_results_of(user, shown)}
+    trials = [TrialRow(t, results.get(t.pk)) for t in studies.trials_of(user, session)]
+    return SessionPage(
+        session=session,
+        trials=trials,
+        run=run,
+        shown_run=shown,
+        report=_report(shown),
+        can_contribute=session.subject.lab in labs.labs_for(user, Action.CONTRIBUTE),
+        earlier_runs=runs[1:],
+    )
+
+
+def session_progress(user, session: Session) -> dict:
+    """The newest run's progress, JSON-ready; ``status: "none"`` when it was never run."""
+    run = processing.latest_run(user, session)
+    if run is None:
+        return {"status": "none", "progress": 0.0, "stage": "", "error": "", "finished": True}
+    return processing.run_progress(user, run.public_id).as_dict()
+
+
+# --- trial page -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrialPage:
+    trial: Trial
+    result: TrialResult | None
+    summaries: list[AngleSummary]
+    repetitions: list[TrialRow]  # trials of the session with the same task, this one included
+
+
+def _same_task(t: Trial, other: Trial) -> bool:
+    return (t.label, t.grasp_type, t.object_name) == (
+        other.label,
+        other.grasp_type,
+        other.object_name,
+    )
+
+
+def trial_page(user, trial: Trial) -> TrialPage:
+    result = processing.latest_result_of_trial(user, trial)
+    summaries = list(processing.summaries_of(user, result)) if result is not None else []
+    repetitions: list[TrialRow] = []
+    for t in studies.trials_of(user, trial.session):
+        if not _same_task(trial, t):
+            continue
+        t_result = result if t.pk == trial.pk else processing.latest_result_of_trial(user, t)
+        if t_result is not None:
+            repetitions.append(TrialRow(t, t_result))
+    repetitions.sort(key=lambda row: (row.trial.repetition, row.trial.position))
+    return TrialPage(trial=trial, result=result, summaries=summaries, repetitions=repetitions)
+
+
+# --- binary data of the trial page ----------------------------------------------------------
+
+
+def angles_bytes(user, result: TrialResult) -> bytes:
+    """The angle table of ``result`` in the format of :mod:`ujiweb.web.encoding`."""
+    data = processing.angle_data(user, result)
+    return encoding.angles_body(
+        data.names,
+        data.time,
+        data.values,
+        data.filled,
+        rate_hz=data.rate_hz,
+        first_frame=data.first_frame,
+    )
+
+
+def markers_bytes(user, result: TrialResult, step: int) -> bytes:
+    """Every ``step``-th frame of the measured markers of ``result``, with the 3D lines."""
+    data = processing.angle_data(user, result)
+    return encoding.markers_body(
+        [skeleton.canonical(n) for n in data.marker_names],
+        data.frames,
+        data.markers,
+        rate_hz=data.rate_hz,
+        step=step,
+        segments=skeleton.segments(),
+    )

@@ -1,0 +1,125 @@
+"""Small template helpers: grasp names, file sizes, and QC dictionaries shown as tables."""
+
+from __future__ import annotations
+
+from django import template
+from django.utils.html import format_html, format_html_join
+from django.utils.safestring import SafeString, mark_safe
+
+from ujiweb.studies.models import FEIX_GRASPS
+
+register = template.Library()
+
+
+@register.filter
+def feix(number: int | None) -> str:
+    """``11`` -> ``11 · Power sphere``; empty for no grasp type."""
+    if number is None:
+        return ""
+    return f"{number} · {FEIX_GRASPS.get(number, '?')}"
+
+
+@register.filter
+def words(key: object) -> str:
+    """A QC key as words: ``n_filled_frames`` -> ``n filled frames``."""
+    return str(key).replace("_", " ")
+
+
+def _scalar(value: object) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _is_scalar(value: object) -> bool:
+    return value is None or isinstance(value, str | int | float | bool)
+
+
+def _table(rows: list[tuple[str, dict]]) -> SafeString:
+    columns = list(dict.fromkeys(k for _, row in rows for k in row))
+    head = format_html_join("", "<th>{}</th>", ((words(c),) for c in columns))
+    body = format_html_join(
+        "",
+        "<tr><th>{}</th>{}</tr>",
+        (
+            (
+                name,
+                format_html_join(
+                    "", "<td>{}</td>", ((_render(row.get(c), depth=2),) for c in columns)
+                ),
+            )
+            for name, row in rows
+        ),
+    )
+    return format_html(
+        '<table class="qc"><thead><tr><th></th>{}</tr></thead>{}</table>', head, body
+    )
+
+
+def _render(value: object, depth: int = 0) -> SafeString:
+    if _is_scalar(value):
+        return format_html("{}", _scalar(value))
+    if isinstance(value, list | tuple):
+        if all(_is_scalar(v) for v in value):
+            text = ", ".join(_scalar(v) for v in value[:50])
+            more = f" … ({len(value)} in all)" if len(value) > 50 else ""
+            return format_html("{}{}", text or "—", more)
+        if depth < 2 and all(isinstance(v, dict) for v in value):
+            return _table([(str(i + 1), v) for i, v in enumerate(value)])
+        return format_html("{}", f"{len(value)} items")
+    if isinstance(value, dict):
+        if not value:
+            return mark_safe("—")
+        if depth < 2 and all(isinstance(v, dict) for v in value.values()):
+            if all(all(_is_scalar(x) for x in v.values()) for v in value.values()):
+                return _table([(str(k), v) for k, v in value.items()])
+        items = format_html_join(
+            "",
+            "<dt>{}</dt><dd>{}</dd>",
+            ((words(k), _render(v, depth + 1)) for k, v in value.items()),
+        )
+        return format_html('<dl class="kv">{}</dl>', items)
+    return format_html("{}", str(value))
+
+
+@register.filter
+def qc(value: object) -> SafeString:
+    """Any JSON-ready QC value as HTML: scalars, lists, key-value lists and tables."""
+    return _render(value)
+
+
+@register.filter
+def percent(fraction: float | None) -> str:
+    return "—" if fraction is None else f"{100 * fraction:.0f} %"
+
+
+@register.filter
+def filled_total(marker_rows: list[dict] | None) -> int:
+    """Gap-filled marker samples of a trial, over every marker (task QC ``markers``)."""
+    return sum(int(m.get("filled_frames") or 0) for m in marker_rows or [])
+
+
+@register.filter
+def reference_rows(report: dict | None) -> list[dict]:
+    """One row per marker of the reference QC: ``{"name", "ref1", "ref2"}``."""
+    refs = (report or {}).get("references") or {}
+    r1 = (refs.get("Ref1") or {}).get("markers") or {}
+    r2 = (refs.get("Ref2") or {}).get("markers") or {}
+    names = list(dict.fromkeys([*r1, *r2]))
+    return [{"name": n, "ref1": r1.get(n) or {}, "ref2": r2.get(n) or {}} for n in names]
+
+
+@register.filter
+def get_item(mapping: dict | None, key: str):
+    return (mapping or {}).get(key)
+
+
+@register.filter
+def duration_s(n_frames: int | None, rate_hz: float | None) -> str:
+    if not n_frames or not rate_hz:
+        return "—"
+    return f"{n_frames / rate_hz:.2f}"

@@ -1,0 +1,25 @@
+from django.contrib.auth import views as auth
+from django.urls import path
+
+from ujiweb.web.views import dashboard, sessions, trials, upload
+
+app_name = "web"
+
+urlpatterns = [
+    path("", dashboard.dashboard, name="dashboard"),
+    path("accounts/login/", auth.LoginView.as_view(), name="login"),
+    path("accounts/logout/", auth.LogoutView.as_view(), name="logout"),
+    path("labs/<uuid:lab_id>/", dashboard.lab_dashboard, name="lab"),
+    path("upload/", upload.upload, name="upload"),
+    path("sessions/<uuid:session_id>/", sessions.session_detail, name="session"),
+    path("sessions/<uuid:session_id>/status.json", sessions.session_status, name="session-status"),
+    path("sessions/<uuid:session_id>/rerun/", sessions.session_rerun, name="session-rerun"),
+    path(
+        "sessions/<uuid:session_id>/replace/",
+        sessions.session_replace_file,
+        name="session-replace",
+    ),
+    path("trials/<uuid:trial_id>/", trials.trial_detail, name="trial"),
+    path("results/<uuid:result_id>/angles.bin", trials.trial_angles, name="trial-angles"),
+    path("results/<uuid:result_id>/markers.bin", trials.trial_markers, name="trial-markers"),
+]

@@ -1,0 +1,56 @@
+"""Upload a session in one form: subject, Ref1, Ref2 and the task files with their labels.
+
+The studies service reads every file with the kinematics readers and checks the session
+before storing or queuing anything; its problems are shown per file on the form.
+"""
+
+from __future__ import annotations
+
+from django.contrib import messages
+from django.contrib.auth.decorators import login_required
+from django.shortcuts import redirect, render
+from django.views.decorators.http import require_http_methods
+
+from ujiweb.studies import services
+from ujiweb.web import queries
+from ujiweb.web.forms import SessionUploadForm, TaskFormSet, attach_problems
+
+
+@require_http_methods(["GET", "POST"])
+@login_required
+def upload(request):
+    lab_qs, subjects = queries.upload_choices(request.user)
+    if not lab_qs.exists():
+        return render(request, "web/upload.html", {"no_lab": True}, status=403)
+    form_args = {"labs": lab_qs, "subjects": subjects}
+    if request.method == "GET":
+        initial = {"subject": request.GET.get("subject", "")}
+        form = SessionUploadForm(initial=initial, **form_args)
+        tasks = TaskFormSet(prefix="tasks")
+        return render(request, "web/upload.html", {"form": form, "tasks": tasks})
+
+    form = SessionUploadForm(request.POST, request.FILES, **form_args)
+    tasks = TaskFormSet(request.POST, request.FILES, prefix="tasks")
+    status = 400
+    if form.is_valid() and tasks.is_valid():
+        try:
+            session = services.submit_session(
+                user=request.user,
+                lab=form.cleaned_data["lab"],
+                subject=form.subject_input(),
+                date=form.cleaned_data["date"],
+                ref1=form.cleaned_data["ref1"],
+                ref2=form.cleaned_data["ref2"],
+                trials=[f.upload() for f in tasks.kept_forms()],
+                options=form.options(),
+                protocol=form.cleaned_data["protocol"],
+            )
+        except services.UploadRejected as rejected:
+            attach_problems(form, tasks, rejected)
+            status = 422
+        else:
+            messages.success(request, "The files passed the checks; the session is queued.")
+            return redirect("web:session", session_id=session.public_id)
+    return render(
+        request, "web/upload.html", {"form": form, "tasks": tasks, "rejected": True}, status=status
+    )
