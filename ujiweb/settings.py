@@ -276,10 +276,8 @@ if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
     CELERY_BROKER_TRANSPORT_OPTIONS["visibility_timeout"] = env_int(
         "CELERY_VISIBILITY_TIMEOUT", 3600, minimum=1
     )
-elif CELERY_BROKER_URL.startswith("sqla+"):
-    CELERY_BROKER_TRANSPORT_OPTIONS["polling_interval"] = env_float(
-        "CELERY_POLLING_INTERVAL", 0.5, minimum=0.01
-    )
+# The SQLite broker polls every second (kombu's sqlalchemy transport passes its transport
+# options to create_engine, so its polling interval cannot be set from here).
 
 # --- Processing runs ------------------------------------------------------------------------
 
@@ -289,6 +287,8 @@ UJIWEB_RUN_LEASE_SECONDS = env_float("UJIWEB_RUN_LEASE_SECONDS", 60.0, minimum=1
 # Bounded retries of transient failures (database or storage unreachable).
 UJIWEB_RUN_MAX_RETRIES = env_int("UJIWEB_RUN_MAX_RETRIES", 3, minimum=0)
 UJIWEB_RUN_RETRY_DELAY_SECONDS = env_float("UJIWEB_RUN_RETRY_DELAY_SECONDS", 10.0, minimum=0.0)
+# How many times a delivery waits for another worker's live lease before giving up.
+UJIWEB_RUN_MAX_WAITS = env_int("UJIWEB_RUN_MAX_WAITS", 30, minimum=0)
 
 # --- Security behind a proxy (production) -------------------------------------------------
 

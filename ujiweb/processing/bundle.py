@@ -1,7 +1,192 @@
-"""The per-session zip bundle: model, motions, markers, angle tables, QC report, metadata."""
+"""The zip bundle of one session's run: everything needed to use or cite the results.
+
+Layout::
+
+    <subject>_<date>/
+        README.txt            what is where, the method and how to cite it
+        metadata.json         subject, session, trials, parameters, code version, checksums
+        model.osim            when the library wrote one
+        qc_report.json
+        motions/<task>.mot
+        markers/<task>.trc
+        angles/<task>_angles.csv
+
+The archive is assembled on request from the stored files, in a temporary file that spills
+to disk past a few megabytes, so it works the same with local and S3 storage.
+"""
 
 from __future__ import annotations
 
+import json
+import tempfile
+import zipfile
 
-def build(user, run):
-    raise NotImplementedError
+from django.utils import timezone
+
+from ujiweb.labs import policy
+from ujiweb.labs.policy import Action
+from ujiweb.processing.models import ProcessingRun, RunStatus
+from ujiweb.studies.files import safe_name
+from ujiweb.studies.models import FEIX_GRASPS, StoredFile
+
+README = """\
+{title}
+{underline}
+
+Kinematics of one session computed by ujiweb ({code_version}), run {run_id}, finished
+{finished}.
+
+Method
+------
+Hand joint angles follow the UJI-Hand model of Sancho-Bru et al. (2014), as adapted to the
+Vicon Upper Limb model (UJI-Hand Toolbox): segment frames from surface markers,
+reference-compensated relative transforms (Ref1 for the fingers, CMC4, CMC5 and the wrist;
+Ref2 for the thumb) decomposed as ZXY Euler angles (flexion/extension, abduction/adduction,
+axial rotation), in degrees, flexion positive. The arm angles (shoulder, elbow, wrist) are
+the Vicon Upper Limb model outputs. When you use these results, cite:
+
+  Sancho-Bru JL, Jarque-Bou NJ, Vergara M, Perez-Gonzalez A (2014). Validity of a simple
+  videogrammetric method to measure the movement of all hand segments for clinical
+  purposes. Proc Inst Mech Eng H 228(2):182-189.
+
+and the adaptation of the UJI-Hand model to the Vicon Upper Limb model.
+
+Files
+-----
+metadata.json         subject (pseudonymous code only), session, trials with their labels,
+                      processing parameters, code version and input SHA-256 checksums
+qc_report.json        quality control: gaps, gap filling, reference spreads, parameters
+model.osim            OpenSim model of this subject's hand (when present)
+motions/*.mot         OpenSim motions (time and the model's coordinates, degrees)
+markers/*.trc         the measured markers, for OpenSim
+angles/*_angles.csv   every angle, including axial rotations and the UJI wrist, with flags
+                      marking samples that use gap-filled markers
+
+Trials
+------
+{trials}
+"""
+
+
+def build(user, run: ProcessingRun) -> tuple[tempfile.SpooledTemporaryFile, str]:
+    """``(file, filename)``: the bundle of a succeeded run, positioned at its start.
+
+    Raises Http404 unless the user may see the run and the run succeeded.
+    """
+    from django.http import Http404
+
+    policy.require(user, Action.VIEW, run)
+    if run.status != RunStatus.SUCCEEDED:
+        raise Http404("This run has no results.")
+    session = run.session
+    subject = session.subject
+    results = list(
+        run.trial_results.select_related("trial", "mot", "trc", "angles_csv").order_by(
+            "trial__position"
+        )
+    )
+    root = safe_name(f"{subject.code}_{session.date:%Y-%m-%d}")
+    out = tempfile.SpooledTemporaryFile(max_size=8 * 1024 * 1024)
+    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        z.writestr(f"{root}/metadata.json", json.dumps(metadata(run, results), indent=2))
+        z.writestr(f"{root}/README.txt", _readme(run, results))
+        _add(z, run.model_file, f"{root}/model.osim")
+        _add(z, run.report, f"{root}/qc_report.json")
+        for r in results:
+            _add(z, r.mot, f"{root}/motions/{r.name}.mot")
+            _add(z, r.trc, f"{root}/markers/{r.name}.trc")
+            _add(z, r.angles_csv, f"{root}/angles/{r.name}_angles.csv")
+    out.seek(0)
+    return out, f"{root}.zip"
+
+
+def _add(z: zipfile.ZipFile, stored: StoredFile | None, arcname: str) -> None:
+    if stored is None:
+        return
+    with stored.file.open("rb") as src, z.open(arcname, "w") as dst:
+        for chunk in iter(lambda: src.read(1024 * 1024), b""):
+            dst.write(chunk)
+
+
+def metadata(run: ProcessingRun, results) -> dict:
+    """The bundle's metadata.json: enough to reprocess or to pool the trials elsewhere."""
+    session = run.session
+    subject = session.subject
+    return {
+        "generated_at": timezone.now().isoformat(),
+        "lab": session.subject.lab.name,
+        "subject": {
+            "code": subject.code,
+            "sex": subject.sex,
+            "birth_year": subject.birth_year,
+            "age_years": subject.age_years,
+            "handedness": subject.handedness,
+            "hand_length_mm": subject.hand_length_mm,
+            "hand_breadth_mm": subject.hand_breadth_mm,
+        },
+        "session": {
+            "id": str(session.public_id),
+            "date": session.date.isoformat(),
+            "side": session.side,
+            "protocol": session.protocol,
+        },
+        "run": {
+            "id": str(run.public_id),
+            "created_at": run.created_at.isoformat(),
+            "finished_at": run.finished_at.isoformat() if run.finished_at else None,
+            "parameters": run.parameters,
+            "code_version": run.code_version,
+            "inputs": run.inputs,
+            "input_checksums": run.input_checksums,
+            "timings_s": run.timings,
+        },
+        "trials": [
+            {
+                "id": str(r.trial.public_id),
+                "name": r.name,
+                "label": r.trial.label,
+                "grasp_type": r.trial.grasp_type,
+                "grasp_name": FEIX_GRASPS.get(r.trial.grasp_type),
+                "object": r.trial.object_name,
+                "repetition": r.trial.repetition,
+                "event_frame": r.trial.event_frame,
+                "n_frames": r.n_frames,
+                "rate_hz": r.rate_hz,
+                "first_frame": r.first_frame,
+                "files": {
+                    "mot": f"motions/{r.name}.mot" if r.mot else None,
+                    "trc": f"markers/{r.name}.trc" if r.trc else None,
+                    "angles_csv": f"angles/{r.name}_angles.csv" if r.angles_csv else None,
+                },
+            }
+            for r in results
+        ],
+    }
+
+
+def _readme(run: ProcessingRun, results) -> str:
+    session = run.session
+    title = f"Session {session.subject.code}, {session.date:%Y-%m-%d}"
+    lines = []
+    for r in results:
+        grasp = FEIX_GRASPS.get(r.trial.grasp_type)
+        extra = ", ".join(
+            x
+            for x in (
+                f"Feix {r.trial.grasp_type} ({grasp})" if grasp else "",
+                r.trial.object_name,
+                f"repetition {r.trial.repetition}",
+            )
+            if x
+        )
+        lines.append(
+            f"{r.name}: {r.trial.label} ({extra}), {r.n_frames} frames at {r.rate_hz:g} Hz"
+        )
+    return README.format(
+        title=title,
+        underline="=" * len(title),
+        code_version=run.code_version,
+        run_id=run.public_id,
+        finished=run.finished_at.isoformat() if run.finished_at else "",
+        trials="\n".join(lines),
+    )

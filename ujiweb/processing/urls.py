@@ -6,5 +6,6 @@ app_name = "files"
 
 urlpatterns = [
     path("<uuid:file_id>/", views.download_file, name="download"),
-    path("runs/<uuid:run_id>/bundle.zip", views.download_bundle, name="bundle"),
+    path("runs/<uuid:run_id>/bundle.zip", views.download_run_bundle, name="run-bundle"),
+    path("sessions/<uuid:session_id>/bundle.zip", views.download_session_bundle, name="bundle"),
 ]

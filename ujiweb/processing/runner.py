@@ -1,0 +1,242 @@
+"""What a worker does with a claimed run: inputs from storage, the kinematics pipeline, results
+back to storage and the database.
+
+Stages and the progress they report: reading the inputs (0 to 30 %), computing every task in
+one :func:`kinematics.pipeline.process_session` call (so that the session-wide choices, such
+as the CMC3/CMC4 mode, are the library's own; 30 to 50 %), writing the library's outputs,
+then storing each trial's files and summaries (50 to 95 %, one step per trial). The rows are
+written at the end, in one transaction, only while this worker still holds the claim.
+
+Result files go to ``labs/<lab>/runs/<run>/a<attempt>/<trial>/``: a redelivered message
+(attempt 2) never reads or overwrites the bytes of a dead attempt.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from django.conf import settings
+from django.db import connection
+
+from kinematics import pipeline
+from ujiweb.processing import formats, services
+from ujiweb.processing.models import ProcessingRun
+from ujiweb.processing.services import Claim, NewFile, TrialOutput
+from ujiweb.studies import files
+from ujiweb.studies.models import FileKind, StoredFile, Trial
+
+log = logging.getLogger(__name__)
+
+
+class RunFailed(Exception):
+    """The run cannot succeed for a reason a user can act on (the message says which)."""
+
+
+class ClaimLost(Exception):
+    """Another worker took the run over (this one was presumed dead); stop writing."""
+
+
+class Lease:
+    """Renews the claim's lease from a background thread while the run computes.
+
+    The main thread calls :meth:`check` between steps; it raises ClaimLost once a renewal
+    found the claim gone.
+    """
+
+    def __init__(self, claim: Claim):
+        self.claim = claim
+        self.interval = settings.UJIWEB_RUN_LEASE_SECONDS / 3.0
+        self._stop = threading.Event()
+        self._lost = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="run-lease", daemon=True)
+
+    def __enter__(self) -> Lease:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join(timeout=self.interval + 5)
+
+    def _loop(self) -> None:
+        try:
+            while not self._stop.wait(self.interval):
+                try:
+                    if not services.renew_lease(self.claim):
+                        self._lost.set()
+                        return
+                except Exception:  # a transient database error: try again next interval
+                    log.warning("lease renewal of run %s failed", self.claim.run_id, exc_info=True)
+        finally:
+            connection.close()  # this thread's own connection
+
+    def check(self) -> None:
+        if self._lost.is_set():
+            raise ClaimLost(f"run {self.claim.run_id}: claim lost")
+
+
+@dataclass
+class _Progress:
+    claim: Claim
+    lease: Lease
+
+    def __call__(self, fraction: float, stage: str) -> None:
+        self.lease.check()
+        if not services.record_progress(self.claim, fraction, stage):
+            raise ClaimLost(f"run {self.claim.run_id}: claim lost")
+
+
+def execute(claim: Claim) -> None:
+    """Compute the claimed run and record its results (see the module docstring).
+
+    Raises KinematicsInputError or RunFailed for bad input (the caller records a failed
+    run), ClaimLost when another worker took over, and any other exception as it comes.
+    """
+    started = time.perf_counter()
+    run = ProcessingRun.objects.select_related("session__subject__lab").get(pk=claim.run_id)
+    lab = run.session.subject.lab
+    options = services.options_of(run)
+    timings: dict[str, float] = {}
+    if run.started_at and run.created_at:
+        timings["queued_s"] = (run.started_at - run.created_at).total_seconds()
+    stored = {
+        str(f.public_id): f
+        for f in StoredFile.objects.filter(public_id__in=[i["file"] for i in run.inputs])
+    }
+    trials = {str(t.public_id): t for t in run.session.trials.all()}
+
+    with files.staging_dir() as tmp, Lease(claim) as lease:
+        progress = _Progress(claim, lease)
+        (tmp / "in").mkdir()
+        captures = []
+        for k, item in enumerate(run.inputs):
+            progress(0.3 * k / len(run.inputs), f"Reading {item['name']}")
+            path = _fetch_checked(stored.get(item["file"]), item, tmp / "in", k)
+            captures.append(pipeline.read(path, name=item["name"]))
+        timings["read_s"] = time.perf_counter() - started
+
+        tasks = [(item, c) for item, c in zip(run.inputs, captures, strict=True)][2:]
+        task_trials: list[Trial] = []
+        for item, _ in tasks:
+            trial = trials.get(item["trial"])
+            if trial is None:
+                raise RunFailed(f"The trial of {item['name']} was removed from the session.")
+            task_trials.append(trial)
+
+        progress(0.3, f"Computing angles of {len(tasks)} task(s)")
+        t = time.perf_counter()
+        result = pipeline.process_session(
+            captures[0],
+            captures[1],
+            [c for _, c in tasks],
+            options,
+            input_checksums=run.input_checksums,
+        )
+        timings["compute_s"] = time.perf_counter() - t
+
+        progress(0.5, "Writing motions, markers and angle tables")
+        t = time.perf_counter()
+        out_dir = tmp / "out"
+        written = {p.name: p for p in pipeline.write_outputs(result, out_dir)}
+        timings["write_s"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        attempt_folder = f"runs/{run.public_id}/a{claim.attempt}"
+        outputs: list[TrialOutput] = []
+        for i, (task, trial) in enumerate(zip(result.tasks, task_trials, strict=True)):
+            lease.check()
+            folder = f"{attempt_folder}/{trial.public_id}"
+            npz = out_dir / f"{task.name}_angles.npz"
+            npz.write_bytes(formats.angle_table_bytes(task))
+            table = task.angles
+            outputs.append(
+                TrialOutput(
+                    trial_id=trial.pk,
+                    name=task.name,
+                    n_frames=int(table.values.shape[0]),
+                    rate_hz=float(task.capture.rate_hz),
+                    first_frame=task.capture.first_frame,
+                    angles=_put(npz, lab, folder, FileKind.ANGLES),
+                    angles_csv=_put_if(
+                        written, f"{task.name}_angles.csv", lab, folder, FileKind.ANGLES_CSV
+                    ),
+                    mot=_put_if(written, f"{task.name}.mot", lab, folder, FileKind.MOT),
+                    trc=_put_if(written, f"{task.name}.trc", lab, folder, FileKind.TRC),
+                    qc=_json_ready(task.qc),
+                    summaries=formats.summaries(
+                        table.names, table.frames, table.values, table.filled, trial.event_frame
+                    ),
+                )
+            )
+            progress(
+                0.5 + 0.45 * (i + 1) / len(task_trials),
+                f"Stored {trial.label} ({i + 1} of {len(task_trials)})",
+            )
+        report = _put_if(written, "report.json", lab, attempt_folder, FileKind.REPORT)
+        model = _put_if(written, "model.osim", lab, attempt_folder, FileKind.MODEL)
+        timings["store_s"] = time.perf_counter() - t
+        timings["total_s"] = time.perf_counter() - started
+        lease.check()
+        if not services.record_success(
+            claim, outputs=outputs, report=report, model=model, timings=timings
+        ):
+            raise ClaimLost(f"run {claim.run_id}: claim lost before the results were recorded")
+
+
+def _fetch_checked(stored: StoredFile | None, item: dict, directory: Path, k: int) -> Path:
+    if stored is None:
+        raise RunFailed(f"{item['name']} is no longer stored; upload it again.")
+    path = files.fetch(stored, directory, prefix=f"{k:02d}")
+    _, sha = files.digest_of(path)
+    if sha != item["sha256"]:
+        raise RunFailed(
+            f"{item['name']}: the stored copy does not match the SHA-256 recorded at upload "
+            f"({item['sha256'][:12]}…, found {sha[:12]}…); upload the file again."
+        )
+    return path
+
+
+def _put(path: Path, lab, folder: str, kind: str) -> NewFile:
+    size, sha = files.digest_of(path)
+    name = files.put(path, lab=lab, folder=folder, name=path.name)
+    return NewFile(
+        kind=kind,
+        storage_name=name,
+        original_name=path.name,
+        size=size,
+        sha256=sha,
+        content_type=files.content_type_of(path.name),
+    )
+
+
+def _put_if(written: dict[str, Path], name: str, lab, folder: str, kind: str) -> NewFile | None:
+    path = written.get(name)
+    return _put(path, lab, folder, kind) if path is not None else None
+
+
+def _json_ready(value):
+    """QC dicts hold numpy scalars and arrays; the database wants plain JSON."""
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_ready(value.tolist())
+    if isinstance(value, np.generic):
+        return _json_ready(value.item())
+    if isinstance(value, float) and value != value:  # NaN is not JSON
+        return None
+    return value
+
+
+def worker_name() -> str:
+    import os
+    import socket
+
+    return f"{socket.gethostname()}:{os.getpid()}"
