@@ -6,6 +6,7 @@ in a lab the user cannot see.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,27 @@ def run_for(user, public_id, action: Action = Action.VIEW) -> ProcessingRun:
 def latest_run(user, session: Session) -> ProcessingRun | None:
     """The newest run of ``session`` whatever its status."""
     return runs_of(user, session).first()
+
+
+def with_latest_run(sessions: models.QuerySet[Session]) -> models.QuerySet[Session]:
+    """``sessions`` (already scoped by a selector) annotated with their newest run's
+    ``run_id``, ``run_status``, ``run_progress`` and ``run_stage``, in one query."""
+    newest = ProcessingRun.objects.filter(session=models.OuterRef("pk")).order_by("-created_at")
+    return sessions.annotate(
+        run_id=models.Subquery(newest.values("public_id")[:1]),
+        run_status=models.Subquery(newest.values("status")[:1]),
+        run_progress=models.Subquery(newest.values("progress")[:1]),
+        run_stage=models.Subquery(newest.values("stage")[:1]),
+    )
+
+
+def run_report(user, run: ProcessingRun) -> dict | None:
+    """The run's QC report (the library's report.json), or None when it has none."""
+    policy.require(user, Action.VIEW, run)
+    if run.report_id is None:
+        return None
+    with run.report.file.open("rb") as f:
+        return json.load(f)
 
 
 def latest_succeeded_run(user, session: Session) -> ProcessingRun | None:

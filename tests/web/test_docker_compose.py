@@ -1,0 +1,94 @@
+"""docker-compose.yml: checked by ``docker compose config`` where Docker has compose, and
+for the properties the deployment relies on in any case."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+COMPOSE = ROOT / "docker-compose.yml"
+ENV = {**os.environ, "DJANGO_SECRET_KEY": "x" * 50}
+
+
+def _compose_available() -> bool:
+    if shutil.which("docker") is None:
+        return False
+    probe = subprocess.run(["docker", "compose", "version"], capture_output=True, timeout=30)
+    return probe.returncode == 0
+
+
+@pytest.fixture(scope="module")
+def spec() -> dict:
+    return yaml.safe_load(COMPOSE.read_text())
+
+
+@pytest.mark.skipif(not _compose_available(), reason="docker compose is not installed")
+def test_docker_compose_config_accepts_the_file():
+    out = subprocess.run(
+        ["docker", "compose", "-f", str(COMPOSE), "config", "--format", "json"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    services = json.loads(out.stdout)["services"]
+    assert {"db", "redis", "web", "worker", "migrate"} <= set(services)
+
+
+@pytest.mark.skipif(not _compose_available(), reason="docker compose is not installed")
+def test_docker_compose_refuses_to_run_without_a_secret_key():
+    env = {k: v for k, v in ENV.items() if k != "DJANGO_SECRET_KEY"}
+    out = subprocess.run(
+        ["docker", "compose", "-f", str(COMPOSE), "config", "-q"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert out.returncode != 0 and "DJANGO_SECRET_KEY" in out.stderr
+
+
+def test_the_stack_has_postgres_redis_web_and_worker(spec):
+    services = spec["services"]
+    assert services["db"]["image"].startswith("postgres:")
+    assert services["redis"]["image"].startswith("redis:")
+    assert "gunicorn" in services["web"]["command"]
+    assert services["worker"]["command"][:4] == ["celery", "-A", "ujiweb", "worker"]
+
+
+def test_the_worker_scales(spec):
+    worker = spec["services"]["worker"]
+    # A fixed container name or a published port would make --scale worker=N fail.
+    assert "container_name" not in worker and "ports" not in worker
+
+
+def test_web_and_workers_share_the_media_volume_database_and_broker(spec):
+    services = spec["services"]
+    assert "media" in spec["volumes"]
+    for name in ("web", "worker"):
+        s = services[name]
+        assert "media:/data/media" in s["volumes"], name
+        assert s["environment"]["UJIWEB_MEDIA_ROOT"] == "/data/media"
+        assert s["environment"]["DATABASE_URL"].startswith("postgres://")
+        assert s["environment"]["CELERY_BROKER_URL"].startswith("redis://redis:")
+        assert s["depends_on"]["migrate"]["condition"] == "service_completed_successfully"
+
+
+def test_every_variable_the_settings_read_is_in_the_example_file():
+    import re
+
+    settings_text = (ROOT / "ujiweb" / "settings.py").read_text()
+    read = set(re.findall(r'env_\w+\(\s*"([A-Z0-9_]+)"', settings_text))
+    read |= set(re.findall(r'os\.environ(?:\.get)?[\(\[]\s*"([A-Z0-9_]+)"', settings_text))
+    example = set(re.findall(r"^([A-Z0-9_]+)=", (ROOT / ".env.example").read_text(), re.M))
+    assert read - example == set()

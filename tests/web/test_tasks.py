@@ -1,0 +1,224 @@
+"""The processing task, run in this process: results, failures, retries and redeliveries."""
+
+from __future__ import annotations
+
+import datetime as dt
+
+import numpy as np
+import pytest
+from django.utils import timezone
+
+from kinematics import pipeline
+from kinematics.pipeline import ProcessOptions
+from ujiweb.processing import formats, services, tasks
+from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.processing.tasks import process_run
+from ujiweb.studies import files
+from ujiweb.studies import services as studies
+
+pytestmark = pytest.mark.django_db(transaction=True)
+
+
+def library_result(sim_files, options: ProcessOptions | None = None):
+    """What the kinematics library computes for the simulated files, called directly."""
+    ref1, ref2, task = (
+        pipeline.read(p, name=p.name) for p in (sim_files.ref1, sim_files.ref2, sim_files.task)
+    )
+    return pipeline.process_session(ref1, ref2, [task], options or ProcessOptions())
+
+
+def stored_table(result: TrialResult) -> formats.AngleData:
+    with result.angles.file.open("rb") as f:
+        return formats.read_angle_table(f.read())
+
+
+@pytest.fixture
+def queued(user, lab, submit, sent):
+    return submit(user, lab).runs.get()
+
+
+def test_a_run_stores_exactly_the_angles_the_library_computes(queued, sim_files):
+    assert process_run.apply(args=[queued.pk]).get() == "succeeded"
+
+    result = TrialResult.objects.get(run=queued)
+    expected = library_result(sim_files).tasks[0]
+    table = stored_table(result)
+    assert table.names == expected.angles.names
+    np.testing.assert_array_equal(table.frames, expected.angles.frames)
+    np.testing.assert_array_equal(table.values, expected.angles.values.astype(np.float32))
+    np.testing.assert_array_equal(table.filled, expected.angles.filled)
+    assert (result.n_frames, result.rate_hz, result.first_frame) == (
+        expected.angles.values.shape[0],
+        expected.capture.rate_hz,
+        expected.capture.first_frame,
+    )
+
+
+def test_a_run_keeps_the_librarys_output_files_byte_for_byte(queued, sim_files, tmp_path):
+    process_run.apply(args=[queued.pk])
+    written = {p.name: p for p in pipeline.write_outputs(library_result(sim_files), tmp_path)}
+
+    result = TrialResult.objects.get(run=queued)
+    for stored in (result.mot, result.trc, result.angles_csv):
+        with stored.file.open("rb") as f:
+            assert f.read() == written[stored.original_name].read_bytes(), stored.original_name
+
+
+def test_a_run_records_timings_attempts_worker_and_the_report(queued):
+    process_run.apply(args=[queued.pk])
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.SUCCEEDED and run.progress == 1.0 and run.error == ""
+    assert run.attempts == 1 and run.worker
+    assert set(run.timings) >= {"queued_s", "read_s", "compute_s", "write_s", "store_s", "total_s"}
+    assert run.started_at <= run.finished_at
+    with run.report.file.open("rb") as f:
+        assert b'"input_checksums"' in f.read()
+
+
+def test_summaries_agree_with_the_stored_angle_table(queued):
+    process_run.apply(args=[queued.pk])
+    result = TrialResult.objects.get(run=queued)
+    table = stored_table(result)
+
+    rows = {s.angle: s for s in AngleSummary.objects.filter(trial_result=result)}
+    assert set(rows) == set(table.names)
+    v = table.column("mcp2_flexion").astype(float)
+    row = rows["mcp2_flexion"]
+    assert row.group == "index"
+    assert row.minimum == pytest.approx(np.nanmin(v))
+    assert row.maximum == pytest.approx(np.nanmax(v))
+    assert row.mean == pytest.approx(np.nanmean(v), rel=1e-6)
+    assert row.range_of_motion == pytest.approx(np.nanmax(v) - np.nanmin(v))
+    assert row.n_valid == np.count_nonzero(~np.isnan(v))
+    assert row.value_at_event is None  # no event frame chosen
+
+
+def test_choosing_an_event_frame_fills_the_value_at_that_frame(queued, user):
+    process_run.apply(args=[queued.pk])
+    result = TrialResult.objects.get(run=queued)
+    table = stored_table(result)
+    frame = int(table.frames[150])
+
+    studies.set_event_frame(user=user, trial=result.trial, frame=frame)
+
+    row = AngleSummary.objects.get(trial_result=result, angle="pip3_flexion")
+    assert row.event_frame == frame
+    assert row.value_at_event == pytest.approx(float(table.column("pip3_flexion")[150]))
+
+
+def test_bad_input_fails_the_run_with_the_librarys_message_and_no_retry(queued, user):
+    services.record_failure(services.claim_run(queued.pk, worker="t:1"), message="x")
+    run = services.queue_run(
+        session=queued.session, options=ProcessOptions(profile="no-such-marker-set"), user=user
+    )
+
+    assert process_run.apply(args=[run.pk]).get() == "failed"
+
+    run.refresh_from_db()
+    assert run.status == RunStatus.FAILED and run.attempts == 1
+    assert "no-such-marker-set" in run.error
+    assert not run.trial_results.exists()
+
+
+def test_a_stored_input_that_changed_fails_the_run_and_says_so(queued):
+    ref1 = queued.session.ref1
+    with open(ref1.file.path, "ab") as f:
+        f.write(b"\n")
+
+    process_run.apply(args=[queued.pk])
+
+    queued.refresh_from_db()
+    assert queued.status == RunStatus.FAILED
+    assert "ref1.csv" in queued.error and "SHA-256" in queued.error
+
+
+def test_a_redelivered_message_of_a_finished_run_changes_nothing(queued):
+    process_run.apply(args=[queued.pk])
+    before = list(TrialResult.objects.values_list("pk", "angles__sha256"))
+
+    assert process_run.apply(args=[queued.pk]).get() == "done"
+
+    assert list(TrialResult.objects.values_list("pk", "angles__sha256")) == before
+    assert ProcessingRun.objects.get(pk=queued.pk).attempts == 1
+
+
+def test_a_run_whose_worker_died_is_computed_again_cleanly(queued, settings):
+    dead = services.claim_run(queued.pk, worker="dead-host:4242")
+    assert services.record_progress(dead, 0.4, "Computing")
+    ProcessingRun.objects.filter(pk=queued.pk).update(
+        heartbeat_at=timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
+    )
+
+    assert process_run.apply(args=[queued.pk]).get() == "succeeded"
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.SUCCEEDED and run.attempts == 2
+    assert run.trial_results.count() == 1
+    assert "/a2/" in run.trial_results.get().angles.file.name
+
+
+def test_a_delivery_waits_while_another_worker_holds_a_live_lease(queued, settings):
+    settings.UJIWEB_RUN_MAX_WAITS = 2
+    live = services.claim_run(queued.pk, worker="busy-host:1")
+
+    # Eagerly applied, each wait is retried at once; a worker would wait for the lease.
+    assert process_run.apply(args=[queued.pk]).get() == "busy"
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.RUNNING and run.claim_token == live.token
+    assert run.attempts == 1
+
+
+def test_a_storage_outage_is_retried_a_bounded_number_of_times_then_fails(
+    queued, settings, monkeypatch
+):
+    settings.UJIWEB_RUN_MAX_RETRIES = 2
+    settings.UJIWEB_RUN_RETRY_DELAY_SECONDS = 0
+    calls = []
+
+    def unreachable(*args, **kwargs):
+        calls.append(1)
+        raise ConnectionError("storage endpoint unreachable")
+
+    monkeypatch.setattr(files, "fetch", unreachable)
+
+    outcome = process_run.apply(args=[queued.pk])
+
+    assert isinstance(outcome.result, ConnectionError)
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.FAILED and run.error == tasks.UNREACHABLE
+    assert run.attempts == 3 and len(calls) == 3
+
+
+def test_a_storage_outage_that_ends_lets_the_retry_succeed(queued, settings, monkeypatch):
+    settings.UJIWEB_RUN_RETRY_DELAY_SECONDS = 0
+    real_fetch = files.fetch
+    calls = []
+
+    def flaky(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise ConnectionError("storage endpoint unreachable")
+        return real_fetch(*args, **kwargs)
+
+    monkeypatch.setattr(files, "fetch", flaky)
+
+    process_run.apply(args=[queued.pk])
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.SUCCEEDED and run.attempts == 2
+
+
+def test_an_unexpected_error_fails_the_run_without_showing_the_traceback(queued, monkeypatch):
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(formats, "angle_table_bytes", broken)
+
+    outcome = process_run.apply(args=[queued.pk])
+
+    assert isinstance(outcome.result, ZeroDivisionError)
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.FAILED and run.error == tasks.INTERNAL_ERROR
+    assert "ZeroDivisionError" in run.error_detail and run.attempts == 1
