@@ -83,9 +83,15 @@ def page(browser, artifacts):
         context.close()
 
 
-def log_in(page, base_url: str, username: str, password: str = PASSWORD) -> None:
-    page.goto(base_url + "/")
-    page.fill("input[name=username]", username)
-    page.fill("input[name=password]", password)
-    page.click("button[type=submit]")
-    page.wait_for_url(base_url + "/")
+@pytest.fixture
+def log_in():
+    """Log in through the login form; ends on the dashboard."""
+
+    def do(page, base_url: str, username: str, password: str = PASSWORD) -> None:
+        page.goto(base_url + "/")
+        page.fill("input[name=username]", username)
+        page.fill("input[name=password]", password)
+        page.click("button[type=submit]")
+        page.wait_for_url(base_url + "/")
+
+    return do

@@ -13,7 +13,6 @@ import zipfile
 import pytest
 from django.urls import reverse
 
-from tests.web.browser.conftest import log_in
 from ujiweb.labs.models import Role
 from ujiweb.processing.models import RunStatus
 from ujiweb.studies.models import Session
@@ -65,7 +64,7 @@ def _fill_upload_form(page, sim_files) -> None:
 
 
 def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
-    page, live_server, start_worker, contributor, sim_files, artifacts
+    page, live_server, start_worker, contributor, sim_files, artifacts, log_in
 ):
     start_worker()
     base = live_server.url
@@ -137,7 +136,7 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
 
 
 def test_a_file_with_problems_is_refused_on_the_form_and_nothing_is_queued(
-    page, live_server, contributor, sim_files, artifacts, transactional_db
+    page, live_server, contributor, sim_files, artifacts, log_in, transactional_db
 ):
     base = live_server.url
     log_in(page, base, "alice")
@@ -158,7 +157,7 @@ def test_a_file_with_problems_is_refused_on_the_form_and_nothing_is_queued(
 
 
 def test_a_replaced_file_is_processed_again_with_the_progress_bar(
-    page, live_server, start_worker, contributor, sim_files, submit, artifacts
+    page, live_server, start_worker, contributor, sim_files, submit, artifacts, log_in
 ):
     from ujiweb.labs.models import Lab
 

@@ -1,0 +1,243 @@
+"""Transferred bytes and time to first curve of the trial page, in headless Chromium.
+
+A simulated 10-minute, 100 Hz session (60,000 frames) is uploaded and processed through the
+application's own services, then served by gunicorn with static files collected and
+compressed as in production (whitenoise). Chromium opens the trial page twice, with an
+empty cache and then with a warm one, and the script prints, without asserting anything:
+
+- bytes transferred per resource (HTML, plotly.js, scripts, the float32 angle table, the
+  3D view's markers) and in all, from the browser's Resource Timing ``transferSize``;
+- time to first curve: from the start of navigation to the first group of curves drawn
+  (the ``uji:firstCurve`` mark of static/js/trial.js), and to all groups drawn;
+- the time the server takes to build the angle response, measured in-process.
+
+Everything runs in a temporary directory (SQLite database, media, collected static files);
+nothing of the developer's database is touched.
+
+Usage: python benchmarks/bench_trial_page.py [--minutes 10] [--rate 100] [--port 8765]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("CHROMIUM_PATH", "/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+USER, PASSWORD = "bench", "bench-password-not-secret"
+
+
+def configure(var_dir: Path) -> None:
+    """Environment for this process and the server: everything under ``var_dir``."""
+    os.environ.update(
+        {
+            "DJANGO_SETTINGS_MODULE": "ujiweb.settings",
+            "UJIWEB_VAR_DIR": str(var_dir),
+            "DJANGO_STATIC_ROOT": str(var_dir / "static"),
+            "UJIWEB_MEDIA_ROOT": str(var_dir / "media"),
+            "DJANGO_DEBUG": "0",
+            "WHITENOISE_USE_FINDERS": "0",
+            "DJANGO_ALLOWED_HOSTS": "127.0.0.1,localhost",
+        }
+    )
+    for name in ("DATABASE_URL", "CELERY_BROKER_URL"):
+        os.environ.pop(name, None)
+    sys.path.insert(0, str(ROOT))
+    import django
+
+    django.setup()
+
+
+def prepare(work: Path, minutes: float, rate: float) -> str:
+    """Migrate, collect static files, upload and process the session; the trial's path."""
+    from django.contrib.auth import get_user_model
+    from django.core.files.uploadedfile import SimpleUploadedFile
+    from django.core.management import call_command
+    from django.urls import reverse
+
+    from kinematics.simulate import simulate_session, write_session
+    from ujiweb.celery import app
+    from ujiweb.labs import services as labs
+    from ujiweb.labs.models import Role
+    from ujiweb.studies import services as studies
+
+    call_command("migrate", verbosity=0)
+    call_command("collectstatic", interactive=False, verbosity=0)
+    # Process in this process when the run is queued: no broker or worker needed here.
+    app.conf.task_always_eager = True
+
+    t0 = time.perf_counter()
+    sim = simulate_session(seed=3, duration_s=minutes * 60.0, rate_hz=rate)
+    paths = write_session(sim, work / "capture")
+    print(f"simulated {minutes:g} min at {rate:g} Hz in {time.perf_counter() - t0:.1f} s; "
+          f"task file {paths['task'].stat().st_size / 1e6:.1f} MB")  # fmt: skip
+
+    user = get_user_model().objects.create_user(USER, password=PASSWORD)
+    lab = labs.create_lab(name="Bench Lab")
+    labs.add_member(lab=lab, user=user, role=Role.CONTRIBUTOR)
+
+    def up(p: Path) -> SimpleUploadedFile:
+        return SimpleUploadedFile(p.name, p.read_bytes(), "text/csv")
+
+    t0 = time.perf_counter()
+    session = studies.submit_session(
+        user=user,
+        lab=lab,
+        subject=studies.SubjectSpec(code="BENCH"),
+        date=dt.date.today(),
+        ref1=up(paths["ref1"]),
+        ref2=up(paths["ref2"]),
+        trials=[studies.TrialUpload(file=up(paths["task"]), label="Long grasp", grasp_type=1)],
+    )
+    run = session.runs.get()
+    if run.status != "succeeded":
+        raise SystemExit(f"the run did not succeed: {run.status} {run.error}")
+    print(f"uploaded, checked and processed in {time.perf_counter() - t0:.1f} s")
+    trial = session.trials.get()
+    return reverse("web:trial", args=[trial.public_id])
+
+
+def server_side_angle_time(repeat: int = 3) -> tuple[float, int]:
+    """Best time to build the angle response (storage read, decode, encode), and its size."""
+    from django.contrib.auth import get_user_model
+
+    from ujiweb.processing.models import TrialResult
+    from ujiweb.web import queries
+
+    user = get_user_model().objects.get(username=USER)
+    result = TrialResult.objects.get()
+    best, size = float("inf"), 0
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        size = len(queries.angles_bytes(user, result))
+        best = min(best, time.perf_counter() - t0)
+    return best, size
+
+
+def start_server(port: int, log: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "gunicorn", "ujiweb.wsgi", "-b", f"127.0.0.1:{port}",
+           "-w", "2", "--timeout", "120"]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=os.environ.copy(), stdout=log.open("wb"),
+                            stderr=subprocess.STDOUT)  # fmt: skip
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/accounts/login/", timeout=1)
+            return proc
+        except OSError:
+            time.sleep(0.2)
+    proc.terminate()
+    raise SystemExit(f"gunicorn did not answer; see {log}")
+
+
+MEASURE = """() => {
+  const nav = performance.getEntriesByType('navigation')[0];
+  const rows = [['page (HTML)', nav.transferSize, nav.encodedBodySize, nav.decodedBodySize]];
+  for (const r of performance.getEntriesByType('resource')) {
+    rows.push([new URL(r.name).pathname, r.transferSize, r.encodedBodySize, r.decodedBodySize]);
+  }
+  const mark = (n) => (performance.getEntriesByName('uji:' + n)[0] || {}).startTime;
+  return { rows, firstCurve: mark('firstCurve'), allCurves: mark('allCurves'),
+           anglesLoaded: mark('anglesLoaded'), dcl: nav.domContentLoadedEventEnd };
+}"""
+
+
+def visit(page, url: str) -> dict:
+    page.goto(url)
+    page.wait_for_selector("#curves[data-ready=true]", timeout=120_000)
+    return page.evaluate(MEASURE)
+
+
+def short(path: str) -> str:
+    for key in ("plotly", "angles.bin", "markers.bin", "trial.js", "ujib.js", "site.css"):
+        if key in path:
+            return key
+    return path
+
+
+def report(title: str, m: dict) -> None:
+    print(f"\n{title}")
+    print(f"  {'resource':<14} {'transferred':>13} {'body (wire)':>13} {'body (decoded)':>15}")
+    total = 0
+    for name, transferred, encoded, decoded in m["rows"]:
+        total += transferred
+        print(f"  {short(name):<14} {transferred:>13,} {encoded:>13,} {decoded:>15,}")
+    print(f"  {'total':<14} {total:>13,}")
+    print(f"  angles in memory at {m['anglesLoaded']:.0f} ms; first curve at "
+          f"{m['firstCurve']:.0f} ms; all groups at {m['allCurves']:.0f} ms "
+          f"(from navigation start; DOMContentLoaded at {m['dcl']:.0f} ms)")  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--rate", type=float, default=100.0)
+    parser.add_argument("--port", type=int, default=8765)
+    args = parser.parse_args()
+
+    with tempfile.TemporaryDirectory(prefix="bench-trial-page-") as tmp:
+        work = Path(tmp)
+        configure(work)
+        trial_path = prepare(work, args.minutes, args.rate)
+        seconds, size = server_side_angle_time()
+        n = round(args.minutes * 60 * args.rate)
+        print(f"angle response: {size:,} bytes for {n:,} frames, built in {seconds * 1e3:.0f} ms "
+              "server-side (no decimation: every frame is sent and drawn)")  # fmt: skip
+
+        server = start_server(args.port, work / "gunicorn.log")
+        try:
+            from playwright.sync_api import sync_playwright
+
+            base = f"http://127.0.0.1:{args.port}"
+            with sync_playwright() as p:
+                browser = p.chromium.launch(
+                    executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
+                )
+                context = browser.new_context(viewport={"width": 1280, "height": 900})
+                page = context.new_page()
+                page.goto(base + "/accounts/login/")
+                page.fill("input[name=username]", USER)
+                page.fill("input[name=password]", PASSWORD)
+                page.click("button[type=submit]")
+                page.wait_for_url(base + "/")
+                # The login page loaded the stylesheet; clear the cache for a cold visit.
+                cdp = context.new_cdp_session(page)
+                cdp.send("Network.clearBrowserCache")
+
+                report("cold cache (first visit)", visit(page, base + trial_path))
+                report("warm cache (second visit)", visit(page, base + trial_path))
+
+                t0 = time.perf_counter()
+                page.locator("#view3d").scroll_into_view_if_needed()
+                page.wait_for_selector("#plot-3d[data-frames]", timeout=120_000)
+                shown = page.get_attribute("#plot-3d", "data-frames")
+                markers = page.evaluate(
+                    "() => performance.getEntriesByType('resource')"
+                    ".filter(r => r.name.includes('markers.bin')).map(r => r.transferSize)"
+                )
+                ms = (time.perf_counter() - t0) * 1e3
+                print(f"\n3D view: {shown} frames loaded, {sum(markers):,} bytes, "
+                      f"drawn {ms:.0f} ms after scrolling to it")  # fmt: skip
+                browser.close()
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+
+
+if __name__ == "__main__":
+    main()
