@@ -439,6 +439,7 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
     """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim."""
     from kinematics.io.angles_csv import write_angles_csv
     from kinematics.io.mot import write_mot
+    from kinematics.io.osim import write_osim
     from kinematics.io.trc import write_trc
 
     out = Path(out_dir)
@@ -462,6 +463,7 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
         path = out / f"{task.name}.trc"
         write_trc(path, table.frames, task.capture.rate_hz, measured)
         written.append(path)
+    written.append(write_osim(out / "model.osim", result))
     path = out / "report.json"
     path.write_text(json.dumps(result.report, indent=2, default=_json_default), encoding="utf-8")
     written.append(path)
