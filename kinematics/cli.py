@@ -144,3 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KinematicsInputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as exc:  # unreadable input or unwritable output folder
+        where = exc.filename or "input"
+        print(f"error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
