@@ -40,6 +40,7 @@ def _opensim() -> ModuleType:
         import opensim
     except ImportError as exc:
         raise KinematicsInputError(MISSING_MESSAGE) from exc
+    opensim.Logger.removeFileSink()  # else OpenSim writes opensim.log into the working folder
     return opensim
 
 
@@ -257,10 +258,11 @@ def check_task(model: Any, mot: Path, trc: Path) -> TaskCheck:
     """Play one .mot on the model and compare with its .trc (see the module doc)."""
     columns, values, degrees = read_mot(mot)
     measured = read_trc(trc)
-    if len(next(iter(measured.values()))) != len(values):
+    n_trc = len(next(iter(measured.values()))) if measured else 0
+    if n_trc != len(values):
         raise KinematicsInputError(
-            f"{mot.name} has {len(values)} rows but {trc.name} has "
-            f"{len(next(iter(measured.values())))} frames; expected one row per frame"
+            f"{mot.name} has {len(values)} rows but {trc.name} has {n_trc} frames; expected "
+            "one row per frame"
         )
     try:
         played = play(model, columns, values, in_degrees=degrees)

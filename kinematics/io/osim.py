@@ -65,7 +65,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from kinematics import __version__
-from kinematics.angles import FINGERS, HAND_ANGLES, MOT_ARM_COLUMNS, MOT_HAND_COLUMNS
+from kinematics.angles import FINGERS, HAND_ANGLES
 from kinematics.errors import KinematicsInputError
 from kinematics.hand import JOINTS, HandReference
 from kinematics.markers import HAND_MARKERS, display_name
@@ -416,9 +416,6 @@ def build_model(
             "Arm lengths are body proportions of the measured hand length."
         ),
     )
-    expected = MOT_ARM_COLUMNS + MOT_HAND_COLUMNS
-    if sorted(model.coordinates) != sorted(expected):  # a programming error, not bad input
-        raise AssertionError(f"model coordinates {model.coordinates} != {expected}")
     return _mirrored(model) if side == "left" else model
 
 

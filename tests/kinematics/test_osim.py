@@ -39,6 +39,7 @@ MIRROR_LAB = np.array([1.0, -1.0, 1.0])  # the plane the pipeline mirrors left h
 
 @pytest.fixture(autouse=True, scope="module")
 def quiet_opensim():
+    osim.Logger.removeFileSink()  # no opensim.log in the working folder
     level = osim.Logger.getLevelString()
     osim.Logger.setLevelString("Warn")
     yield
