@@ -25,7 +25,8 @@ ENV UJIWEB_GIT_COMMIT=${GIT_COMMIT} \
     UJIWEB_VAR_DIR=/app/var \
     UJIWEB_MEDIA_ROOT=/data/media \
     DJANGO_STATIC_ROOT=/app/staticfiles \
-    WHITENOISE_USE_FINDERS=0
+    WHITENOISE_USE_FINDERS=0 \
+    UJIWEB_STATIC_MANIFEST=1
 
 # collectstatic needs settings but no secret: a throwaway key for this step only.
 RUN DJANGO_SECRET_KEY=collectstatic-only-not-a-real-secret-key-0000 \

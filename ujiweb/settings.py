@@ -200,6 +200,8 @@ USE_TZ = True
 
 STATIC_URL = "/static/"
 STATIC_ROOT = Path(env_str("DJANGO_STATIC_ROOT", str(VAR_DIR / "static")))
+if STATIC_ROOT.is_relative_to(VAR_DIR):
+    STATIC_ROOT.mkdir(exist_ok=True)  # whitenoise warns about a missing one on every start
 STATICFILES_DIRS = [p for p in (BASE_DIR / "static",) if p.is_dir()]
 
 MEDIA_URL = "/media/"  # never served directly: every file goes through an access check
@@ -227,11 +229,13 @@ else:
 
 STORAGES = {
     "default": _default_storage,
+    # Hashed, compressed names need collectstatic first: the image build does it and sets
+    # UJIWEB_STATIC_MANIFEST=1; runserver and the tests serve the files by their plain names.
     "staticfiles": {
         "BACKEND": (
-            "django.contrib.staticfiles.storage.StaticFilesStorage"
-            if DEBUG
-            else "whitenoise.storage.CompressedManifestStaticFilesStorage"
+            "whitenoise.storage.CompressedManifestStaticFilesStorage"
+            if env_bool("UJIWEB_STATIC_MANIFEST", False)
+            else "django.contrib.staticfiles.storage.StaticFilesStorage"
         )
     },
 }
