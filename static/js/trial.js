@@ -3,8 +3,7 @@
  * The page carries a small JSON (#trial-meta): the angle dictionary's groups and labels,
  * the URLs of the binary data and the repetitions of the same task. The angle table comes
  * in one float32 response, at full resolution: one row per curve, handed to Plotly's WebGL
- * scatter as a typed-array view (no copy, no parsing). Groups are drawn one per animation
- * frame, so the first curve is on screen before the last group is built.
+ * scatter as a typed-array view (no copy, no parsing).
  * The marker positions for the 3D view are fetched only when the view comes into sight.
  */
 "use strict";
@@ -56,39 +55,60 @@
 
   /* ---- curves ------------------------------------------------------------------------ */
 
-  const plots = [];
-  let syncing = false;
+  /* Every group is a row (subplot) of one figure, each with its own legend; the rows share
+   * the time axis. The whole table is in memory at full resolution, but a plot a thousand
+   * pixels wide cannot show 60,000 samples: each curve is drawn as its min-max envelope,
+   * two samples (the lowest and the highest, in frame order) per pixel column of the
+   * visible time window, which keeps every peak and trough. Zooming in recomputes it for
+   * the new window, down to single frames once the window holds fewer samples than twice
+   * the plot's width. */
+  const ROW_PX = 250;
+  const GAP_PX = 56;
+  const TRACE = "scatter";
 
-  function linkTimeAxes(div) {
-    div.on("plotly_relayout", (ev) => {
-      if (syncing) return;
-      let update = null;
-      if ("xaxis.range[0]" in ev) {
-        update = { "xaxis.range": [ev["xaxis.range[0]"], ev["xaxis.range[1]"]] };
-      } else if (ev["xaxis.autorange"]) {
-        update = { "xaxis.autorange": true };
+  function envelope(time, y, i0, i1, buckets) {
+    const n = i1 - i0;
+    if (n <= 2 * buckets) return { x: time.subarray(i0, i1), y: y.subarray(i0, i1) };
+    const xs = new Float32Array(3 * buckets);
+    const ys = new Float32Array(3 * buckets);
+    let k = 0;
+    for (let b = 0; b < buckets; b++) {
+      const start = i0 + Math.floor((b * n) / buckets);
+      const stop = i0 + Math.floor(((b + 1) * n) / buckets);
+      let lo = -1, hi = -1, gap = false;
+      for (let i = start; i < stop; i++) {
+        const v = y[i];
+        if (v !== v) { gap = true; continue; }
+        if (lo < 0 || v < y[lo]) lo = i;
+        if (hi < 0 || v > y[hi]) hi = i;
       }
-      if (!update) return;
-      syncing = true;
-      Promise.all(plots.filter((p) => p !== div).map((p) => Plotly.relayout(p, update)))
-        .finally(() => { syncing = false; });
-    });
+      if (lo < 0) { xs[k] = time[start]; ys[k] = NaN; k++; continue; }
+      const first = Math.min(lo, hi), second = Math.max(lo, hi);
+      xs[k] = time[first]; ys[k] = y[first]; k++;
+      if (gap) { xs[k] = time[first]; ys[k] = NaN; k++; } // keep a missing stretch visible
+      if (second !== first) { xs[k] = time[second]; ys[k] = y[second]; k++; }
+    }
+    return { x: xs.subarray(0, k), y: ys.subarray(0, k) };
   }
 
-  function groupTraces(group, table) {
+  function groupTraces(group, table, axis, legend) {
     const nFrames = table.header.shape[1];
     const time = table.data.subarray(0, nFrames);
     const rowOf = new Map(table.header.names.map((n, i) => [n, i + 1]));
-    const joints = [...new Set(group.angles.map((a) => a.joint))];
+    // Colour by joint and dash by kind (flexion, abduction, axial); the arm's angles all
+    // have kind "arm", so there each angle gets its own colour.
+    const colourKey = group.angles.every((a) => a.kind === "arm") ? "name" : "joint";
+    const keys = [...new Set(group.angles.map((a) => a[colourKey]))];
     const traces = [];
     const runs = [];
     for (const angle of group.angles) {
       const row = rowOf.get(angle.name);
       if (row === undefined) continue;
       traces.push({
-        type: "scattergl", mode: "lines", name: angle.label,
-        x: time, y: table.data.subarray(row * nFrames, (row + 1) * nFrames),
-        line: { width: 1.4, color: PALETTE[joints.indexOf(angle.joint) % PALETTE.length],
+        type: TRACE, mode: "lines", name: angle.label, legend: legend,
+        xaxis: "x" + axis, yaxis: "y" + axis,
+        full: table.data.subarray(row * nFrames, (row + 1) * nFrames),
+        line: { width: 1.4, color: PALETTE[keys.indexOf(angle[colourKey]) % PALETTE.length],
           dash: DASH[angle.kind] || "solid" },
         hovertemplate: "%{y:.1f} " + angle.unit + "<extra>" + angle.label + "</extra>",
       });
@@ -97,42 +117,104 @@
     return { traces, runs: mergeRuns(runs), time };
   }
 
-  function drawGroup(group, table) {
-    const div = document.getElementById("plot-" + group.key);
-    const built = groupTraces(group, table);
-    const section = div.closest("section");
-    if (!built.traces.length) {
-      section.hidden = true;
-      return Promise.resolve(null);
+  function curvesFigure(table) {
+    const rows = [];
+    for (const group of meta.groups) {
+      const k = rows.length + 1;
+      const built = groupTraces(group, table, k === 1 ? "" : k, k === 1 ? "legend" : "legend" + k);
+      if (built.traces.length) rows.push({ group, built });
     }
+    const height = rows.length * ROW_PX + (rows.length - 1) * GAP_PX + 60;
     const dt = 1 / table.header.rate_hz;
     const layout = {
-      margin: { l: 56, r: 12, t: 8, b: 36 }, height: 260,
-      xaxis: { title: { text: "time (s)" }, zeroline: false },
-      yaxis: { title: { text: group.unit }, zeroline: true, zerolinecolor: "#ccc" },
-      legend: { orientation: "v", x: 1.01, xanchor: "left", font: { size: 11 } },
-      shapes: fillShapes(built.runs, built.time, dt),
-      hovermode: "x unified",
+      height: height, margin: { l: 56, r: 8, t: 30, b: 40 }, hovermode: "x unified",
+      shapes: [], annotations: [], showlegend: true,
     };
-    const note = section.querySelector(".filled-note");
-    if (note) {
+    let top = 1;
+    rows.forEach(({ group, built }, i) => {
+      const k = i === 0 ? "" : String(i + 1);
+      const span = ROW_PX / (height - 70);
+      const gap = GAP_PX / (height - 70);
+      const domain = [Math.max(0, top - span), top];
+      top = domain[0] - gap;
+      layout["xaxis" + k] = { anchor: "y" + k, domain: [0, 0.8], zeroline: false,
+        matches: i === 0 ? undefined : "x",
+        title: i === rows.length - 1 ? { text: "time (s)" } : undefined };
+      layout["yaxis" + k] = { anchor: "x" + k, domain: domain, zeroline: true,
+        zerolinecolor: "#ccc", title: { text: group.unit } };
+      layout[i === 0 ? "legend" : "legend" + (i + 1)] = { x: 0.815, xanchor: "left",
+        y: domain[1], yanchor: "top", yref: "paper", font: { size: 11 },
+        tracegroupgap: 2 };
       const n = built.runs.reduce((s, r) => s + r[1] - r[0], 0);
-      note.textContent = n ? n + " frames use gap-filled markers (shaded)" : "";
-    }
-    return Plotly.newPlot(div, built.traces, layout, CONFIG).then(() => {
-      div.dataset.traces = String(built.traces.length);
-      plots.push(div);
-      linkTimeAxes(div);
-      return div;
+      layout.annotations.push({ xref: "paper", yref: "paper", x: 0, y: domain[1],
+        yanchor: "bottom", xanchor: "left", showarrow: false, align: "left",
+        text: "<b>" + group.title + "</b>" + (n ? "  <span style='color:#9a6200'>" + n +
+          " frames use gap-filled markers (shaded)</span>" : ""), font: { size: 13 } });
+      for (const shape of fillShapes(built.runs, built.time, dt)) {
+        layout.shapes.push({ ...shape, xref: "x" + k, yref: "y" + k + " domain" });
+      }
     });
+    return { rows, layout, traces: [].concat(...rows.map((r) => r.built.traces)) };
   }
 
-  function nextFrame() {
-    return new Promise((resolve) => requestAnimationFrame(() => resolve()));
+  /* The frame-index window [i0, i1) of a time range (null: the whole trial). */
+  function window_(table, range) {
+    const n = table.header.shape[1];
+    if (!range) return [0, n];
+    const t0 = table.data[0];
+    const rate = table.header.rate_hz;
+    const i0 = Math.max(0, Math.floor((range[0] - t0) * rate));
+    const i1 = Math.min(n, Math.ceil((range[1] - t0) * rate) + 1);
+    return [Math.min(i0, n - 1), Math.max(i1, i0 + 1)];
+  }
+
+  function drawnData(fig, table, range, div) {
+    const buckets = Math.max(200, Math.ceil(div.clientWidth * 0.8));
+    const [i0, i1] = window_(table, range);
+    const time = fig.rows[0].built.time;
+    const xs = [], ys = [];
+    for (const trace of fig.traces) {
+      const e = envelope(time, trace.full, i0, i1, buckets);
+      xs.push(e.x);
+      ys.push(e.y);
+    }
+    return { x: xs, y: ys, decimated: i1 - i0 > 2 * buckets };
+  }
+
+  function sayResolution(d, table) {
+    const el = document.getElementById("curves-resolution");
+    if (!el) return;
+    el.textContent = d.decimated
+      ? "on screen each curve is its min–max envelope (the lowest and highest value per " +
+        "pixel column, so no peak is lost); zoom in to see single frames."
+      : "each curve is drawn from every frame.";
+  }
+
+  function followZoom(div, fig, table) {
+    let pending = null;
+    div.on("plotly_relayout", (ev) => {
+      let range;
+      for (const key of Object.keys(ev)) {
+        const m = /^xaxis\d*\.range\[0\]$/.exec(key);
+        if (m) range = [ev[key], ev[key.replace("[0]", "[1]")]];
+        else if (/^xaxis\d*\.range$/.test(key)) range = ev[key];
+        else if (/^xaxis\d*\.autorange$/.test(key) && ev[key]) range = null;
+      }
+      if (range === undefined) return;
+      if (pending) cancelAnimationFrame(pending);
+      pending = requestAnimationFrame(() => {
+        pending = null;
+        const d = drawnData(fig, table, range, div);
+        Plotly.restyle(div, { x: d.x, y: d.y });
+        div.dataset.decimated = String(d.decimated);
+        sayResolution(d, table);
+      });
+    });
   }
 
   async function drawCurves() {
     const status = document.getElementById("curves-status");
+    const div = document.getElementById("plot-curves");
     setStatus(status, "Loading angles…");
     let table;
     try {
@@ -143,16 +225,21 @@
     }
     mark("anglesLoaded");
     setStatus(status, "");
-    let first = true;
-    for (const group of meta.groups) {
-      const div = await drawGroup(group, table);
-      if (div && first) {
-        first = false;
-        mark("firstCurve");
-      }
-      await nextFrame();
-    }
-    mark("allCurves");
+    const fig = curvesFigure(table);
+    const d = drawnData(fig, table, null, div);
+    const traces = fig.traces.map((t, i) => {
+      const { full, ...rest } = t;
+      return { ...rest, x: d.x[i], y: d.y[i] };
+    });
+    await Plotly.newPlot(div, traces, fig.layout, CONFIG);
+    // Plotly has drawn when newPlot resolves; the next frame is when it is on screen.
+    await new Promise((resolve) => requestAnimationFrame(() => resolve()));
+    mark("firstCurve");
+    div.dataset.decimated = String(d.decimated);
+    sayResolution(d, table);
+    div.dataset.groups = JSON.stringify(
+      Object.fromEntries(fig.rows.map((r) => [r.group.key, r.built.traces.length])));
+    followZoom(div, fig, table);
     document.getElementById("curves").dataset.ready = "true";
   }
 
@@ -321,7 +408,8 @@
       margin: { l: 0, r: 0, t: 0, b: 0 }, height: 460, showlegend: false,
       scene: { xaxis: axis(0, "X"), yaxis: axis(1, "Y"), zaxis: axis(2, "Z"),
         aspectmode: "manual",
-        aspectratio: { x: span[0] / biggest, y: span[1] / biggest, z: span[2] / biggest } },
+        aspectratio: { x: span[0] / biggest, y: span[1] / biggest, z: span[2] / biggest },
+        camera: { eye: { x: 0.9, y: 0.9, z: 0.7 } } },
       uirevision: "keep-camera",
     };
     await Plotly.newPlot(div, traces, layout, CONFIG);

@@ -7,6 +7,7 @@ session's bundle and look inside it. Screenshots go to ``test-artifacts/browser/
 
 from __future__ import annotations
 
+import json
 import re
 import zipfile
 
@@ -95,15 +96,14 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     page.click("#trials >> text=Cylinder grasp >> nth=0")
     page.wait_for_url(re.compile(r"/trials/[0-9a-f-]+/$"))
     page.wait_for_selector("#curves[data-ready=true]", timeout=30_000)
-    drawn = page.evaluate(
-        """() => [...document.querySelectorAll('#curves .plot')]
-             .filter(d => d.data).map(d => [d.id, d.data.length,
-               d.querySelectorAll('.legend .traces').length])"""
-    )
-    by_id = {plot_id: (n, legend) for plot_id, n, legend in drawn}
+    curves = page.locator("#plot-curves")
+    per_group = json.loads(curves.get_attribute("data-groups"))
     for group in ("thumb", "index", "middle", "ring", "little", "palm"):
-        n, legend = by_id[f"plot-{group}"]
-        assert n >= 2 and legend == n, (group, n, legend)
+        assert per_group[group] >= 2, per_group
+    # Plotly drew one legend entry and one line per trace.
+    n_traces = sum(per_group.values())
+    assert curves.locator(".legend .traces").count() == n_traces
+    assert curves.locator(".scatterlayer .trace").count() == n_traces
     first_curve_ms = page.evaluate("() => window.UJI_TIMING.firstCurve")
     assert first_curve_ms > 0
     page.screenshot(path=str(artifacts / "5-trial-curves.png"), full_page=False)
