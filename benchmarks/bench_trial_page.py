@@ -52,6 +52,7 @@ def configure(var_dir: Path) -> None:
             "UJIWEB_MEDIA_ROOT": str(var_dir / "media"),
             "DJANGO_DEBUG": "0",
             "WHITENOISE_USE_FINDERS": "0",
+            "UJIWEB_STATIC_MANIFEST": "1",  # hashed, compressed static files, as deployed
             "DJANGO_ALLOWED_HOSTS": "127.0.0.1,localhost",
         }
     )

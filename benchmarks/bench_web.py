@@ -47,6 +47,7 @@ def parse_args() -> argparse.Namespace:
 
 def configure(args: argparse.Namespace, work: Path) -> str | None:
     """Environment of this process and of the workers; returns the database to drop."""
+    os.environ["DJANGO_SETTINGS_MODULE"] = "ujiweb.settings"
     os.environ["UJIWEB_VAR_DIR"] = str(work)
     os.environ["UJIWEB_MEDIA_ROOT"] = str(work / "media")
     os.environ["UJIWEB_PROCESSING_QUEUE"] = f"ujiweb-bench-{uuid.uuid4().hex[:8]}"

@@ -331,7 +331,7 @@
         margin: { l: 56, r: 12, t: 8, b: 40 }, height: 320,
         xaxis: { title: { text: "% of the trial's duration" }, range: [0, 100] },
         yaxis: { title: { text: angle.label + " (" + angle.unit + ")" } },
-        legend: { x: 1.01, xanchor: "left", font: { size: 11 } },
+        legend: { x: 1.01, xanchor: "left", font: { size: 11 }, traceorder: "normal" },
       };
       Plotly.react(div, traces, layout, CONFIG).then(() => {
         div.dataset.traces = String(traces.length);

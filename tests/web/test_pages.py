@@ -21,15 +21,6 @@ from ujiweb.web import encoding
 pytestmark = pytest.mark.django_db
 
 
-@pytest.fixture(autouse=True)
-def _static_without_collectstatic(settings):
-    """Pages link static files by name; without a collectstatic manifest, use plain names."""
-    settings.STORAGES = {
-        **settings.STORAGES,
-        "staticfiles": {"BACKEND": "django.contrib.staticfiles.storage.StaticFilesStorage"},
-    }
-
-
 @pytest.fixture
 def processed(user, lab, submit, sent):
     """A session of ``lab`` uploaded by ``user`` and processed; returns the session."""

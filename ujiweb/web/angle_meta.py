@@ -61,3 +61,9 @@ def groups() -> tuple[dict, ...]:
 
 def by_name() -> dict[str, dict]:
     return {a["name"]: {**a, "group": g["key"]} for g in groups() for a in g["angles"]}
+
+
+def default_angle() -> str:
+    """The angle a single-angle plot starts on: the first flexion of the index finger."""
+    index = next(g for g in groups() if g["key"] == "index")
+    return next(a["name"] for a in index["angles"] if a["kind"] == "flexion")

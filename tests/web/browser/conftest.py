@@ -31,15 +31,6 @@ CHROMIUM_ARGS = [
 PASSWORD = "pw-for-tests-only"  # the tests/web/conftest.py factories' password
 
 
-@pytest.fixture(autouse=True)
-def _static_without_collectstatic(settings):
-    """The live server serves static files from the finders; link them by their plain names."""
-    settings.STORAGES = {
-        **settings.STORAGES,
-        "staticfiles": {"BACKEND": "django.contrib.staticfiles.storage.StaticFilesStorage"},
-    }
-
-
 @pytest.fixture(scope="session")
 def browser():
     if not Path(CHROMIUM).exists():

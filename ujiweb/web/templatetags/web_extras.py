@@ -123,3 +123,9 @@ def duration_s(n_frames: int | None, rate_hz: float | None) -> str:
     if not n_frames or not rate_hz:
         return "—"
     return f"{n_frames / rate_hz:.2f}"
+
+
+@register.filter
+def with_gaps(marker_rows: list[dict] | None) -> int:
+    """How many markers of a trial's QC missed at least one frame."""
+    return sum(1 for m in marker_rows or [] if m.get("missing_frames"))

@@ -46,7 +46,12 @@ def trial_detail(request, trial_id):
     return render(
         request,
         "web/trial.html",
-        {"page": page, "meta": meta, "angle_names": angle_meta.by_name()},
+        {
+            "page": page,
+            "meta": meta,
+            "angle_names": angle_meta.by_name(),
+            "default_angle": angle_meta.default_angle(),
+        },
     )
 
 
