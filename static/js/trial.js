@@ -154,7 +154,24 @@
         layout.shapes.push({ ...shape, xref: "x" + k, yref: "y" + k + " domain" });
       }
     });
+    // The 3D view's frame, as a line across every row (moved by the frame slider).
+    layout.shapes.push({ type: "line", xref: "x", yref: "paper", x0: 0, x1: 0, y0: 0, y1: 1,
+      line: { color: "#d62728", width: 1 }, visible: false });
     return { rows, layout, traces: [].concat(...rows.map((r) => r.built.traces)) };
+  }
+
+  /* What links the curves and the 3D view: a time cursor one way, a click the other. */
+  const link = { curves: null, cursorShape: -1, onPickTime: null, pending: null };
+
+  function showCursor(t) {
+    if (!link.curves) return;
+    if (link.pending) cancelAnimationFrame(link.pending);
+    link.pending = requestAnimationFrame(() => {
+      link.pending = null;
+      const i = link.cursorShape;
+      Plotly.relayout(link.curves, { ["shapes[" + i + "].x0"]: t, ["shapes[" + i + "].x1"]: t,
+        ["shapes[" + i + "].visible"]: true });
+    });
   }
 
   /* The frame-index window [i0, i1) of a time range (null: the whole trial). */
@@ -240,6 +257,11 @@
     div.dataset.groups = JSON.stringify(
       Object.fromEntries(fig.rows.map((r) => [r.group.key, r.built.traces.length])));
     followZoom(div, fig, table);
+    link.curves = div;
+    link.cursorShape = fig.layout.shapes.length - 1;
+    div.on("plotly_click", (ev) => {
+      if (link.onPickTime && ev.points && ev.points.length) link.onPickTime(ev.points[0].x);
+    });
     document.getElementById("curves").dataset.ready = "true";
   }
 
@@ -420,8 +442,9 @@
 
     let pending = false;
     function show(k) {
-      label.textContent = "frame " + h.frames[k] + " · " +
-        ((h.frames[k] - h.frames[0]) / h.rate_hz).toFixed(2) + " s";
+      const t = (h.frames[k] - h.frames[0]) / h.rate_hz;
+      label.textContent = "frame " + h.frames[k] + " · " + t.toFixed(2) + " s";
+      showCursor(t);
       if (pending) return;
       pending = true;
       requestAnimationFrame(() => {
@@ -432,6 +455,12 @@
       });
     }
     slider.addEventListener("input", () => show(Number(slider.value)));
+    // A click on a curve shows that moment in 3D.
+    link.onPickTime = (t) => {
+      const k = Math.max(0, Math.min(nKept - 1, Math.round((t * h.rate_hz) / h.step)));
+      slider.value = String(k);
+      show(k);
+    };
     show(0);
 
     let timer = null;

@@ -28,7 +28,7 @@ from ujiweb.web import encoding, skeleton
 @dataclass(frozen=True)
 class SubjectRow:
     subject: Subject
-    sessions: list[Session]  # each with run_status, run_progress, run_stage annotated
+    sessions: list[Session]  # with run_status, run_progress, run_stage, first_trial annotated
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,11 @@ def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
             run_status=_latest_run("status"),
             run_progress=_latest_run("progress"),
             run_stage=_latest_run("stage"),
+            first_trial=Subquery(
+                Trial.objects.filter(session=OuterRef("pk"))
+                .order_by("position")
+                .values("public_id")[:1]
+            ),
         )
         .order_by("subject__code", "-date", "-created_at")
     )
