@@ -1,0 +1,81 @@
+"""Readers and writers of motion-capture files.
+
+Readers return a :class:`kinematics.capture.Capture`: labels as the file has them, subject
+split off at the first colon, frame numbers as numbered in the file, markers in millimetres,
+model outputs aligned to the marker frames. Every problem with a file raises
+:class:`kinematics.errors.KinematicsInputError` with a one-line message naming the file (or
+the ``name`` given for it), the line and what was expected and found.
+
+- :func:`read_capture` picks the reader: :func:`~kinematics.io.vicon_csv.read_vicon_csv`
+  (Vicon Nexus CSV), :func:`~kinematics.io.c3d.read_c3d`, :func:`~kinematics.io.trc.read_trc`;
+- writers: :func:`~kinematics.io.mot.write_mot`, :func:`~kinematics.io.trc.write_trc`,
+  :func:`~kinematics.io.angles_csv.write_angles_csv`,
+  :func:`~kinematics.io.vicon_csv.write_vicon_csv`; :func:`~kinematics.io.mot.read_mot`;
+- :func:`~kinematics.io.inspect.inspect_file` summarises a file for the command line.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from kinematics.capture import Capture
+from kinematics.errors import KinematicsInputError
+from kinematics.io._common import PathLike, read_head, source_name
+
+__all__ = ["read_capture"]
+
+_C3D_SIGNATURE = 0x50  # the second byte of every C3D file
+
+
+def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
+    """Read a Vicon Nexus CSV, C3D or TRC file.
+
+    The extension picks the reader (``.csv``, ``.c3d``, ``.trc``, any case); a file with
+    another extension is recognised by its first bytes.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    name : str, optional
+        The file's name for messages (and for the extension), e.g. a web upload's own name
+        when ``path`` is a temporary file.
+
+    Returns
+    -------
+    Capture
+
+    Raises
+    ------
+    KinematicsInputError
+        A file of none of these formats, or any problem the reader finds.
+    """
+    from kinematics.io.c3d import read_c3d
+    from kinematics.io.trc import read_trc
+    from kinematics.io.vicon_csv import read_vicon_csv
+
+    source = source_name(path, name)
+    readers = {".csv": read_vicon_csv, ".c3d": read_c3d, ".trc": read_trc}
+    reader = readers.get(Path(source).suffix.lower()) or readers.get(Path(path).suffix.lower())
+    if reader is None:
+        head = read_head(path, source, 512)
+        if len(head) >= 512 and head[1] == _C3D_SIGNATURE and head[0] < 128:
+            reader = read_c3d
+        elif head.lstrip(b"\xef\xbb\xbf").startswith(b"PathFileType"):
+            reader = read_trc
+        elif head.lstrip(b"\xef\xbb\xbf \r\n").split(b",", 1)[0].strip().lower() in (
+            b"trajectories",
+            b"model outputs",
+            b"devices",
+            b"joints",
+            b"segments",
+            b"title",
+        ):
+            reader = read_vicon_csv
+        else:
+            suffix = Path(source).suffix or "no extension"
+            raise KinematicsInputError(
+                f"{source}: expected a Vicon Nexus CSV (.csv), C3D (.c3d) or TRC (.trc) file, "
+                f"found {suffix!r} and contents of none of these formats"
+            )
+    return reader(path, name=name)

@@ -5,7 +5,7 @@ Motion-capture exports are tens of megabytes of short decimal numbers (``-276.86
 in Python, or through ``np.loadtxt``, costs more than everything the pipeline does with the
 numbers afterwards, so this module parses them with whole-array numpy operations:
 
-1. find every separator (``,`` or ``\\n``) of the block; each cell is the bytes between two;
+1. find every separator (``,`` or tab, and ``\\n``); each cell is the bytes between two;
 2. copy every cell, left-aligned, into an 8- or 16-byte word (a strided view of the buffer
    indexed by the cell starts), zero the bytes that belong to the next cells;
 3. turn the digits of each word into an integer with a SWAR reduction (three multiply, shift
@@ -34,7 +34,7 @@ __all__ = ["PAD", "CellError", "PaddedText", "RowLengthError", "parse_rows"]
 
 PAD = 16  # bytes of readable padding the buffer needs after the text
 
-_COMMA, _NL, _CR, _DOT, _MINUS, _PLUS = 44, 10, 13, 46, 45, 43
+_NL, _CR, _DOT, _MINUS, _PLUS = 10, 13, 46, 45, 43
 _CHUNK = 1 << 19  # bytes of rows converted at a time (the work arrays stay in cache)
 
 _U = np.uint64
@@ -102,8 +102,10 @@ class PaddedText:
         return np.ndarray((n,), dtype=f"V{width}", buffer=self.buf, strides=(1,))
 
 
-def parse_rows(text: PaddedText, start: int, stop: int, n_cols: int) -> np.ndarray:
-    """Parse the comma-separated rows of ``text.data[start:stop]``.
+def parse_rows(
+    text: PaddedText, start: int, stop: int, n_cols: int, *, sep: bytes = b","
+) -> np.ndarray:
+    """Parse the separated rows of ``text.data[start:stop]``.
 
     Parameters
     ----------
@@ -115,6 +117,8 @@ def parse_rows(text: PaddedText, start: int, stop: int, n_cols: int) -> np.ndarr
         A CR before a line break is part of the line break.
     n_cols : int
         Cells every row must have.
+    sep : bytes
+        The one-byte cell separator (``b","`` or ``b"\\t"``).
 
     Returns
     -------
@@ -135,7 +139,7 @@ def parse_rows(text: PaddedText, start: int, stop: int, n_cols: int) -> np.ndarr
         # chunks end on a line break so that no row straddles two of them
         hi = stop if stop - lo <= _CHUNK else text.data.find(b"\n", lo + _CHUNK, stop) + 1
         hi = hi or stop
-        values = _parse_chunk(text.buf, win8, win16, lo, hi, n_cols, row0)
+        values = _parse_chunk(text.buf, win8, win16, lo, hi, n_cols, row0, sep[0])
         parts.append(values)
         lo, row0 = hi, row0 + values.shape[0]
     return np.concatenate(parts) if len(parts) > 2 else parts[-1]
@@ -149,10 +153,11 @@ def _parse_chunk(
     hi: int,
     n_cols: int,
     row0: int,
+    sep: int,
 ) -> np.ndarray:
     x = buf[lo:hi]
     is_nl = x == _NL
-    seps = np.flatnonzero((x == _COMMA) | is_nl)
+    seps = np.flatnonzero((x == sep) | is_nl)
     cut = x[-1] != _NL
     if cut:  # the text ends without a line break: its end closes the last cell
         seps = np.append(seps, hi - lo)
@@ -162,7 +167,7 @@ def _parse_chunk(
     if cut:
         at_nl[-1] = row_ends[-1] == hi - lo
     if seps.size != n_rows * n_cols or row_ends.size != n_rows or not at_nl.all():
-        _raise_row_length(x, seps, n_cols, row0, cut)
+        _raise_row_length(x, seps, n_cols, row0, bool(cut))
     starts = np.empty_like(seps)
     starts[0] = 0
     np.add(seps[:-1], 1, out=starts[1:])

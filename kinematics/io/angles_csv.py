@@ -1,0 +1,60 @@
+"""The angle table of a task as CSV: every angle, with its fill flags.
+
+Header ``frame,time,<name>...,<name>_filled...``; one row per frame. Angles in degrees with
+a fixed number of decimals, an empty cell where an angle is missing; fill flags 1 where the
+angle uses a gap-filled marker sample, else 0.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from kinematics.errors import KinematicsInputError
+from kinematics.io._common import PathLike
+from kinematics.io.fastfmt import format_table
+
+if TYPE_CHECKING:
+    from kinematics.pipeline import AngleTable
+
+__all__ = ["write_angles_csv"]
+
+
+def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 6) -> Path:
+    """Write an angle table as CSV.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output file.
+    table : AngleTable
+        Frames (n_frames,), time (n_frames,), values and filled (n_frames, n_angles).
+    decimals : int
+        Decimals of the angles (the time has 6).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    out = Path(path)
+    n, k = np.shape(table.values)
+    if np.shape(table.filled) != (n, k) or len(table.names) != k or table.frames.shape != (n,):
+        raise KinematicsInputError(
+            f"{out.name}: angle table of {len(table.names)} names, values {np.shape(table.values)},"
+            f" filled {np.shape(table.filled)} and {table.frames.shape[0]} frames do not match"
+        )
+    header = ",".join(["frame", "time", *table.names, *(f"{a}_filled" for a in table.names)])
+    body = format_table(
+        [
+            (table.frames, 0),
+            (table.time, 6),
+            (table.values, decimals),
+            (np.asarray(table.filled, np.float64), 0),
+        ],
+        sep=",",
+    )
+    out.write_bytes(header.encode("utf-8") + b"\n" + body)
+    return out
