@@ -305,39 +305,37 @@ def validate_folder(folder: Path, *, max_rms_mm: float = 2.0, out: TextIO | None
     mots = sorted(folder.glob("*.mot"))
     if not mots:
         raise KinematicsInputError(f"{folder}: no .mot file; expected a process output folder")
-    level = osim.Logger.getLevelString()
-    osim.Logger.setLevelString("Warn")  # keep OpenSim's info lines out of the report
-    try:
-        model = load_model(model_path)
-        print(
-            f"{model_path.name}: model {model.getName()}, "
-            f"{model.getNumCoordinates()} coordinates, {model.getNumBodies()} bodies, "
-            f"{model.getMarkerSet().getSize()} markers",
-            file=stream,
-        )
-        failed = 0
-        for mot in mots:
-            trc = mot.with_suffix(".trc")
-            if not trc.is_file():
-                print(f"{mot.stem}: FAIL, no {trc.name} to compare with", file=stream)
-                failed += 1
-                continue
-            try:
-                check = check_task(model, mot, trc)
-            except KinematicsInputError as exc:
-                print(f"{mot.stem}: FAIL, {exc}", file=stream)
-                failed += 1
-                continue
-            ok = check.hand.rms_mm <= max_rms_mm
-            failed += not ok
-            verdict = "ok" if ok else f"FAIL, above {max_rms_mm:g} mm"
-            print(f"{check.line()} -- {verdict}", file=stream)
-            if check.unused_coordinates:
-                print(
-                    f"  coordinates not in {mot.name}, held at 0: "
-                    f"{', '.join(check.unused_coordinates)}",
-                    file=stream,
-                )
-    finally:
-        osim.Logger.setLevelString(level)
+    # OpenSim's info lines would interleave with the figures. Not restored afterwards:
+    # restoring the level is itself logged as an info line.
+    osim.Logger.setLevelString("Warn")
+    model = load_model(model_path)
+    print(
+        f"{model_path.name}: model {model.getName()}, "
+        f"{model.getNumCoordinates()} coordinates, {model.getNumBodies()} bodies, "
+        f"{model.getMarkerSet().getSize()} markers",
+        file=stream,
+    )
+    failed = 0
+    for mot in mots:
+        trc = mot.with_suffix(".trc")
+        if not trc.is_file():
+            print(f"{mot.stem}: FAIL, no {trc.name} to compare with", file=stream)
+            failed += 1
+            continue
+        try:
+            check = check_task(model, mot, trc)
+        except KinematicsInputError as exc:
+            print(f"{mot.stem}: FAIL, {exc}", file=stream)
+            failed += 1
+            continue
+        ok = check.hand.rms_mm <= max_rms_mm
+        failed += not ok
+        verdict = "ok" if ok else f"FAIL, above {max_rms_mm:g} mm"
+        print(f"{check.line()} -- {verdict}", file=stream)
+        if check.unused_coordinates:
+            print(
+                f"  coordinates not in {mot.name}, held at 0: "
+                f"{', '.join(check.unused_coordinates)}",
+                file=stream,
+            )
     return 1 if failed else 0
