@@ -72,6 +72,7 @@ import numpy as np
 from kinematics.angles import HAND_ANGLES, MOT_ARM_COLUMNS
 from kinematics.capture import Capture, Channel
 from kinematics.errors import KinematicsInputError
+from kinematics.io.vicon_csv import write_vicon_csv
 
 SUBJECT = "SIM01"
 FINGERS = (2, 3, 4, 5)
@@ -655,8 +656,6 @@ def write_session(sim: SimulatedSession, out_dir: str | Path) -> dict[str, Path]
     ``simulation.json`` (the parameters). Returns the paths by role: ``ref1``, ``ref2``,
     ``task``, ``true_angles``, ``params``.
     """
-    from kinematics.io.vicon_csv import write_vicon_csv
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {

@@ -14,7 +14,13 @@ import pytest
 
 from kinematics.angles import HAND_ANGLES, HAND_JOINTS, MOT_ARM_COLUMNS
 from kinematics.errors import KinematicsInputError
-from kinematics.simulate import SimulatedSession, segment_frames_truth, simulate_session
+from kinematics.io.vicon_csv import read_vicon_csv
+from kinematics.simulate import (
+    SimulatedSession,
+    segment_frames_truth,
+    simulate_session,
+    write_session,
+)
 
 FINGERS = (2, 3, 4, 5)
 RIGID = {
@@ -376,9 +382,6 @@ def test_it_refuses_options_it_cannot_honour(options):
 
 
 def test_write_session_writes_files_the_reader_reads_back(tmp_path, sim):
-    vicon_csv = pytest.importorskip("kinematics.io.vicon_csv")
-    from kinematics.simulate import write_session
-
     paths = write_session(sim, tmp_path)
     assert {p.name for p in paths.values()} == {
         "ref1.csv",
@@ -389,15 +392,15 @@ def test_write_session_writes_files_the_reader_reads_back(tmp_path, sim):
     }
     for role in ("ref1", "ref2", "task"):
         written = getattr(sim, role)
-        read = vicon_csv.read_vicon_csv(paths[role])
+        read = read_vicon_csv(paths[role])
         assert read.rate_hz == written.rate_hz
         np.testing.assert_array_equal(read.frames, written.frames)
         got = {ch.label: ch.values for ch in read.markers}
         for ch in written.markers:
-            np.testing.assert_allclose(got[ch.label], ch.values, atol=1e-3)
+            np.testing.assert_allclose(got[ch.label], ch.values, atol=1e-5)
         outputs = {ch.label: ch.values for ch in read.model_outputs}
         for ch in written.model_outputs:
-            np.testing.assert_allclose(outputs[ch.label], ch.values, atol=1e-3)
+            np.testing.assert_allclose(outputs[ch.label], ch.values, atol=1e-5)
     table = np.genfromtxt(paths["true_angles"], delimiter=",", names=True)
     assert table.shape == (300,) and table["frame"][0] == 1 and table["time"][1] == 0.01
     np.testing.assert_allclose(table["mcp2_flexion"], sim.true_angles["mcp2_flexion"], atol=1e-9)
