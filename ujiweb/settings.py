@@ -280,6 +280,12 @@ if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
     CELERY_BROKER_TRANSPORT_OPTIONS["visibility_timeout"] = env_int(
         "CELERY_VISIBILITY_TIMEOUT", 3600, minimum=1
     )
+    # How often a worker looks for such messages; kombu's default is about every 100 s
+    # (a sweep every 10 s, scanning on every 10th). Set to scan every N seconds.
+    _restore_every = env_int("CELERY_UNACKED_RESTORE_SECONDS", 0, minimum=0)
+    if _restore_every:
+        CELERY_BROKER_TRANSPORT_OPTIONS["unacked_restore_interval"] = _restore_every
+        CELERY_BROKER_TRANSPORT_OPTIONS["unacked_restore_throttle"] = 1
 # The SQLite broker polls every second (kombu's sqlalchemy transport passes its transport
 # options to create_engine, so its polling interval cannot be set from here).
 

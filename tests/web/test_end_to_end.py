@@ -171,7 +171,7 @@ def test_a_worker_process_killed_mid_run_leaves_the_run_to_be_redelivered(
 def test_a_run_survives_its_whole_worker_dying_and_another_worker_taking_over(
     client, user, lab, long_session, start_worker
 ):
-    first = start_worker(CELERY_VISIBILITY_TIMEOUT=5)
+    first = start_worker(CELERY_VISIBILITY_TIMEOUT=5, CELERY_UNACKED_RESTORE_SECONDS=1)
     client.force_login(user)
     tasks = [long_session.uploads(task_name=f"grasp_{i}.csv")[2] for i in range(3)]
     assert (
@@ -192,7 +192,7 @@ def test_a_run_survives_its_whole_worker_dying_and_another_worker_taking_over(
     os.kill(pool, signal.SIGKILL)
     first.proc.wait()
 
-    second = start_worker(CELERY_VISIBILITY_TIMEOUT=5)
+    second = start_worker(CELERY_VISIBILITY_TIMEOUT=5, CELERY_UNACKED_RESTORE_SECONDS=1)
     run = wait_for(lambda: finished(run_id), timeout=RUN_TIMEOUT_S, what="the restored run")
     assert run.status == RunStatus.SUCCEEDED, (run.error, second.log())
     assert run.attempts == 2

@@ -207,6 +207,8 @@ def claim_run(run_id: int, *, worker: str) -> Claim | Refusal:
             claim_token=token,
             attempts=F("attempts") + 1,
             worker=worker[:200],
+            # The code that computes the run is the worker's, wherever it runs.
+            code_version=code_version(),
             heartbeat_at=now,
             started_at=now,
             finished_at=None,

@@ -314,7 +314,7 @@ def _check(
     for key, capture in out.captures.items():
         names.setdefault(capture.source, []).append(key)
     for problem in problems:
-        keys = names.get(problem.source) or [""]
+        keys = names.get(problem.source) or ["options" if problem.source == "options" else ""]
         for key in keys:
             out.problems.append(UploadProblem(key, problem.source, problem.message))
     return out
