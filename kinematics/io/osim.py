@@ -185,10 +185,6 @@ class OsimModel:
     markers: tuple[Marker, ...]
     credits: str
 
-    @property
-    def coordinates(self) -> tuple[str, ...]:
-        return tuple(a.coordinate for j in self.joints for a in j.rotations if a.coordinate)
-
 
 # --- the model in right-hand space -------------------------------------------------------
 
@@ -391,11 +387,6 @@ def build_model(
     side = reference.side
     if side not in ("right", "left"):
         raise KinematicsInputError(f"OpenSim model: side {side!r}; expected 'right' or 'left'")
-    missing = [s for s in ("wrist", "metacarpal3") if s not in reference.segment_frames]
-    if missing:
-        raise KinematicsInputError(
-            f"OpenSim model: the reference posture lacks segment(s) {', '.join(missing)}"
-        )
     arm_bodies, arm_joints = _arm(reference)
     how = (
         "a LEFT hand: the right-hand-space model mirrored through the sagittal plane "
@@ -552,7 +543,7 @@ def model_xml(model: OsimModel) -> ET.ElementTree:
         doc.append(ET.Comment(" LEFT HAND, MIRRORED: see the credits of the model. "))
     root = _sub(doc, "Model", name=model.name)
     _sub(root, "credits", model.credits)
-    _sub(root, "publications", "Sancho-Bru et al. 2014 (UJI-Hand model); HAND_MODEL.md §9")
+    _sub(root, "publications", "UJI-Hand model: Sancho-Bru et al. 2014")
     _sub(root, "length_units", "meters")
     _sub(root, "force_units", "N")
     _sub(root, "gravity", "0 -9.8066499999999994 0")
