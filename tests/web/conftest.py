@@ -44,6 +44,12 @@ def _media_and_queue(tmp_path_factory):
         yield media
 
 
+@pytest.fixture(autouse=True)
+def _fast_password_hashing(settings):
+    """Tests create many users; the production hasher is slow on purpose."""
+    settings.PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
+
+
 @pytest.fixture
 def media_root(_media_and_queue) -> Path:
     return _media_and_queue

@@ -180,6 +180,30 @@ def test_a_task_at_another_frame_rate_is_reported_on_that_task(
     assert _nothing_stored()
 
 
+def test_a_file_in_units_other_than_mm_or_m_is_reported_on_that_file(
+    user, lab, submit, sim_files, sent
+):
+    lines = sim_files.ref1.read_text().splitlines(keepends=True)
+    lines[4] = lines[4].replace("mm", "in")  # the Trajectories units line
+    inches = SimpleUploadedFile("ref1_inches.csv", "".join(lines).encode())
+    _, ref2, task = sim_files.uploads()
+
+    with pytest.raises(UploadRejected) as rejected:
+        studies.submit_session(
+            user=user,
+            lab=lab,
+            subject=SubjectSpec(code="S01"),
+            date=dt.date(2026, 1, 5),
+            ref1=inches,
+            ref2=ref2,
+            trials=[TrialUpload(file=task)],
+        )
+
+    (message,) = rejected.value.for_field("ref1")
+    assert "ref1_inches.csv" in message and "mm or m" in message
+    assert _nothing_stored()
+
+
 def test_every_bad_file_is_reported_at_once(user, lab, sim_files, sent):
     with pytest.raises(UploadRejected) as rejected:
         studies.submit_session(
