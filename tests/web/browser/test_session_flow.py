@@ -76,7 +76,7 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     page.click("text=Upload a session")
     _fill_upload_form(page, sim_files)
     page.screenshot(path=str(artifacts / "2-upload-form.png"), full_page=True)
-    page.click("button[type=submit]")
+    page.click("#upload-form button[type=submit]")
 
     page.wait_for_url(re.compile(r"/sessions/[0-9a-f-]+/$"))
     session = Session.objects.get(subject__code="B01")
@@ -100,9 +100,9 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     per_group = json.loads(curves.get_attribute("data-groups"))
     for group in ("thumb", "index", "middle", "ring", "little", "palm"):
         assert per_group[group] >= 2, per_group
-    # Plotly drew one legend entry and one line per trace.
+    # Plotly drew one legend entry (in one legend per group) and one line per trace.
     n_traces = sum(per_group.values())
-    assert curves.locator(".legend .traces").count() == n_traces
+    assert curves.locator("g[class^=legend] .traces").count() == n_traces
     assert curves.locator(".scatterlayer .trace").count() == n_traces
     first_curve_ms = page.evaluate("() => window.UJI_TIMING.firstCurve")
     assert first_curve_ms > 0
@@ -148,7 +148,7 @@ def test_a_file_with_problems_is_refused_on_the_form_and_nothing_is_queued(
         "input[name=tasks-0-file]",
         {"name": "notes.csv", "mimeType": "text/csv", "buffer": b"not,a\ncapture,at all\n"},
     )
-    page.click("button[type=submit]")
+    page.click("#upload-form button[type=submit]")
     page.wait_for_selector("#form-problems")
     page.screenshot(path=str(artifacts / "upload-refused.png"), full_page=True)
     problem = page.locator("[data-row=tasks-0] .errorlist").inner_text()
@@ -169,6 +169,7 @@ def test_a_replaced_file_is_processed_again_with_the_progress_bar(
     page.wait_for_selector("#run .badge.succeeded", timeout=RUN_TIMEOUT_MS)
 
     trial = session.trials.get()
+    page.click("text=Replace a file or re-run")
     page.select_option("select[name=target]", str(trial.public_id))
     page.set_input_files(
         "#replace-form input[name=file]",
