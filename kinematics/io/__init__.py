@@ -27,6 +27,11 @@ __all__ = ["read_capture"]
 _C3D_SIGNATURE = 0x50  # the second byte of every C3D file
 
 
+def _first_cell(head: bytes) -> bytes:
+    line = head.lstrip(b"\xef\xbb\xbf \r\n").split(b"\n", 1)[0]
+    return line.split(b",", 1)[0].strip().lower()
+
+
 def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
     """Read a Vicon Nexus CSV, C3D or TRC file.
 
@@ -63,7 +68,7 @@ def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
             reader = read_c3d
         elif head.lstrip(b"\xef\xbb\xbf").startswith(b"PathFileType"):
             reader = read_trc
-        elif head.lstrip(b"\xef\xbb\xbf \r\n").split(b",", 1)[0].strip().lower() in (
+        elif _first_cell(head) in (
             b"trajectories",
             b"model outputs",
             b"devices",

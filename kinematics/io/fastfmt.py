@@ -239,7 +239,8 @@ class _Layout:
     def cells(self, m: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """Field words (n_words arrays of shape (n*k,)) and text lengths, shape (n*k,)."""
         x = m.ravel()
-        all_finite = bool(np.isfinite(x.sum()))  # one reduction: NaN/inf (or overflow) show
+        with np.errstate(invalid="ignore", over="ignore"):
+            all_finite = bool(np.isfinite(x.sum()))  # one reduction: NaN/inf (or overflow) show
         # non-finite cells get the digits of the largest value (valid look-ups), and their
         # own text at the end
         a = np.abs(x) if all_finite else np.fmin(np.abs(x), self.top)

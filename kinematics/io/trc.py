@@ -10,8 +10,10 @@ Layout (tab-separated)::
     (blank line)
     1  0.000000  ...
 
-A missing sample is an empty cell, as OpenSim writes and reads it (``TRCFileAdapter`` turns
-it into NaN).
+A missing sample is an empty cell, the TRC convention, which OpenSim's ``TRCFileAdapter``
+reads as NaN. Every data row ends with a tab, as OpenSim's own writer ends them: OpenSim's
+reader drops trailing empty cells, so without it a row whose last marker is missing would
+come out a marker short and be refused.
 """
 
 from __future__ import annotations
@@ -217,6 +219,9 @@ def write_trc(
         if names
         else np.empty((n, 0))
     )
-    body = format_table([(frames, 0), (time, 6), (xyz, decimals)], sep="\t")
+    # every row ends with a tab, as OpenSim's own writer does: without it OpenSim's reader
+    # drops the empty cells of a missing last marker and refuses the row
+    end = np.full(n, np.nan)
+    body = format_table([(frames, 0), (time, 6), (xyz, decimals), (end, 0)], sep="\t")
     out.write_bytes(header.encode("utf-8") + body)
     return out

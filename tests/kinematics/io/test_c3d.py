@@ -1,0 +1,95 @@
+"""C3D files: the same trials as the CSV exports, units, model outputs, bad files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import ezc3d
+import numpy as np
+import pytest
+
+from kinematics.capture import Capture
+from kinematics.errors import KinematicsInputError
+from kinematics.io.c3d import read_c3d
+from kinematics.io.vicon_csv import read_vicon_csv
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+PYOMECA_C3D = DATA / "c3d" / "pyomeca_markers_analogs.c3d"
+PYCGM_C3D = DATA / "c3d" / "pyCGM_Movement_trial.c3d"
+KTK_C3D = DATA / "c3d" / "ktk_kinematics_tennis_serve.c3d"
+
+
+def stack(channels: tuple) -> np.ndarray:  # type: ignore[type-arg]
+    return np.stack([ch.values for ch in channels])
+
+
+@pytest.fixture(scope="module")
+def pycgm() -> Capture:
+    return read_c3d(PYCGM_C3D)
+
+
+def test_it_matches_the_csv_export_of_the_same_pyomeca_trial() -> None:
+    c3d = read_c3d(PYOMECA_C3D)
+    csv = read_vicon_csv(DATA / "vicon_nexus_csv" / "pyomeca_markers.csv")
+    assert [ch.label for ch in c3d.markers] == [ch.label for ch in csv.markers]
+    assert c3d.subjects == ["boite", "Daphnee"]  # SUBJECTS:USES_PREFIXES = 1
+    np.testing.assert_array_equal(c3d.frames, csv.frames)
+    assert (c3d.rate_hz, c3d.units, c3d.format) == (100.0, "mm", "c3d")
+    a, b = stack(c3d.markers), stack(csv.markers)
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))  # negative residuals are gaps
+    assert np.nanmax(np.abs(a - b)) <= 0.005  # the CSV rounds to 6 significant digits
+
+
+def test_it_numbers_frames_from_the_header_first_frame(pycgm: Capture) -> None:
+    np.testing.assert_array_equal(pycgm.frames, np.arange(695, 1018))
+    assert pycgm.rate_hz == 120.0
+
+
+def test_it_keeps_model_outputs_out_of_the_markers(pycgm: Capture) -> None:
+    labels = {ch.label for ch in pycgm.markers}
+    assert {"RSHO", "RUPA", "RELB", "RFRM", "RWRA", "RWRB", "RFIN", "*115"} <= labels
+    outputs = {ch.label: ch for ch in pycgm.model_outputs}
+    assert not labels & set(outputs)
+    for group in ("FORCES", "MOMENTS", "POWERS"):  # left out altogether
+        listed = ezc3d.c3d(str(PYCGM_C3D))["parameters"]["POINT"][group]["value"]
+        assert not set(listed) & (labels | set(outputs))
+    assert outputs["RShoulderAngles"].units == "deg"
+    assert outputs["CentreOfMass"].units == "mm"
+    assert pycgm.subjects == []  # USES_PREFIXES = 0: labels without prefix
+
+
+def test_its_angles_match_the_model_outputs_csv_of_the_same_trial(pycgm: Capture) -> None:
+    csv = read_vicon_csv(DATA / "vicon_nexus_csv" / "pyCGM_Movement_trial_ModelOutputs.csv")
+    csv_outputs = {ch.name: ch.values for ch in csv.model_outputs}  # "Test:RShoulderAngles"
+    np.testing.assert_array_equal(pycgm.frames, csv.frames)
+    compared = 0
+    for ch in pycgm.model_outputs:
+        if ch.units != "deg":
+            continue
+        # within 5e-4 deg (the CSV's 6 significant digits) plus the C3D's float32 rounding
+        np.testing.assert_allclose(ch.values, csv_outputs[ch.name], rtol=1e-6, atol=5e-4)
+        compared += 1
+    assert compared == 26
+
+
+def test_it_converts_metres_to_millimetres() -> None:
+    capture = read_c3d(KTK_C3D)
+    raw = ezc3d.c3d(str(KTK_C3D))["data"]["points"]
+    assert capture.units == "m" and capture.rate_hz == 50.0 and capture.n_frames == 1092
+    assert len(capture.markers) == 39 and capture.subjects == ["Derrick"]
+    rwra = [i for i, ch in enumerate(capture.markers) if ch.label == "Derrick:RWRA"][0]
+    np.testing.assert_allclose(capture.markers[rwra].values, raw[:3, rwra].T * 1000.0)
+
+
+def test_it_refuses_a_file_that_is_not_a_c3d(tmp_path: Path) -> None:
+    path = tmp_path / "fake.c3d"
+    path.write_bytes(b"Trajectories\r\n100\r\n" * 100)
+    with pytest.raises(KinematicsInputError, match="fake.c3d: expected a C3D file"):
+        read_c3d(path)
+
+
+def test_it_refuses_a_cut_c3d_with_the_given_name(tmp_path: Path) -> None:
+    path = tmp_path / "upload.bin"
+    path.write_bytes(PYOMECA_C3D.read_bytes()[:6000])
+    with pytest.raises(KinematicsInputError, match="trial.c3d: cannot read the C3D file"):
+        read_c3d(path, name="trial.c3d")
