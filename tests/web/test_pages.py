@@ -6,6 +6,8 @@ no worker; the browser tests in ``tests/web/browser`` use a real one.
 
 from __future__ import annotations
 
+import dataclasses
+import datetime as dt
 import json
 
 import numpy as np
@@ -13,12 +15,37 @@ import pytest
 from django.urls import reverse
 
 from kinematics import angles as dictionary
+from kinematics import simulate
 from ujiweb.labs.models import Role
 from ujiweb.processing import tasks
 from ujiweb.processing.models import RunStatus
 from ujiweb.web import encoding
 
 pytestmark = pytest.mark.django_db
+
+
+GAP = slice(100, 106)  # frames of FT2 missing in the gap session
+
+
+@pytest.fixture(scope="module")
+def gap_files(tmp_path_factory):
+    """The simulated session with a 6-frame gap in FT2 (the index fingertip) in the task."""
+    from kinematics.io.vicon_csv import write_vicon_csv
+
+    sim = simulate.simulate_session(seed=11, duration_s=3.0)
+    folder = tmp_path_factory.mktemp("gap")
+    paths = simulate.write_session(sim, folder)
+
+    def with_gap(ch):
+        if ch.name != "FT2":
+            return ch
+        values = ch.values.copy()
+        values[GAP] = np.nan
+        return dataclasses.replace(ch, values=values)
+
+    task = dataclasses.replace(sim.task, markers=tuple(with_gap(c) for c in sim.task.markers))
+    write_vicon_csv(paths["task"], task)
+    return paths
 
 
 @pytest.fixture
@@ -231,3 +258,39 @@ def test_a_viewer_cannot_open_the_upload_form(client, make_user, lab):
     labs.add_member(lab=lab, user=viewer, role=Role.VIEWER)
     client.force_login(viewer)
     assert client.get(reverse("web:upload")).status_code == 403
+
+
+def test_the_angle_data_marks_the_frames_that_use_a_filled_marker(
+    alice, user, lab, gap_files, sent, django_capture_on_commit_callbacks
+):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    from ujiweb.studies import services
+    from ujiweb.studies.services import SubjectSpec, TrialUpload
+
+    def up(role):
+        path = gap_files[role]
+        return SimpleUploadedFile(path.name, path.read_bytes(), "text/csv")
+
+    with django_capture_on_commit_callbacks(execute=True):
+        session = services.submit_session(
+            user=user,
+            lab=lab,
+            subject=SubjectSpec(code="G01"),
+            date=dt.date(2026, 3, 2),
+            ref1=up("ref1"),
+            ref2=up("ref2"),
+            trials=[TrialUpload(file=up("task"), label="Pinch", grasp_type=9)],
+        )
+    tasks.process_run.apply(args=[sent[-1]])
+    result = session.trials.get().results.get()
+    header, _ = encoding.unpack(
+        alice.get(reverse("web:trial-angles", args=[result.public_id])).content
+    )
+    # The index DIP uses the fingertip: its angles carry the filled run (as row indices);
+    # the thumb's do not.
+    assert header["filled"]["dip2_flexion"] == [[GAP.start, GAP.stop]]
+    assert "ip1_flexion" not in header["filled"]
+    html = alice.get(reverse("web:session", args=[session.public_id])).content.decode()
+    assert "1 of 29 markers had gaps" in html
+    assert "6 samples filled" in html

@@ -7,10 +7,12 @@ never download a browser. Screenshots and downloads go to ``test-artifacts/brows
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 # Playwright's sync API runs an event loop in the test's thread; Django's ORM refuses to run
@@ -86,3 +88,28 @@ def log_in():
         page.wait_for_url(base_url + "/")
 
     return do
+
+
+GAP = slice(100, 106)  # rows of FT2 missing in the task of ``gap_task``
+
+
+@pytest.fixture(scope="session")
+def gap_task(tmp_path_factory) -> Path:
+    """The task of the shared simulated session (seed 11) with a 6-frame gap in FT2."""
+    from kinematics import simulate
+    from kinematics.io.vicon_csv import write_vicon_csv
+
+    sim = simulate.simulate_session(seed=11, duration_s=3.0)
+
+    def with_gap(ch):
+        if ch.name != "FT2":
+            return ch
+        values = ch.values.copy()
+        values[GAP] = np.nan
+        return dataclasses.replace(ch, values=values)
+
+    path = tmp_path_factory.mktemp("gap") / "grasp_gap.csv"
+    write_vicon_csv(
+        path, dataclasses.replace(sim.task, markers=tuple(map(with_gap, sim.task.markers)))
+    )
+    return path

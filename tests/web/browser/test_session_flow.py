@@ -43,15 +43,16 @@ def _record_progress(page) -> list[dict]:
     return seen
 
 
-def _fill_upload_form(page, sim_files) -> None:
+def _fill_upload_form(page, sim_files, gap_task) -> None:
     page.select_option("select[name=subject]", "")
     page.fill("input[name=subject_code]", "B01")
     page.fill("input[name=hand_length_mm]", "182")
     page.fill("input[name=protocol]", "SHAP")
     page.set_input_files("input[name=ref1]", str(sim_files.ref1))
     page.set_input_files("input[name=ref2]", str(sim_files.ref2))
-    task = sim_files.task.read_bytes()
-    for i in range(2):
+    # Repetition 1 has a short gap in the index fingertip, filled by the worker.
+    tasks = [gap_task.read_bytes(), sim_files.task.read_bytes()]
+    for i, task in enumerate(tasks):
         if i:
             page.click("#add-task")
         page.set_input_files(
@@ -65,7 +66,7 @@ def _fill_upload_form(page, sim_files) -> None:
 
 
 def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
-    page, live_server, start_worker, contributor, sim_files, artifacts, log_in
+    page, live_server, start_worker, contributor, sim_files, gap_task, artifacts, log_in
 ):
     start_worker()
     base = live_server.url
@@ -74,7 +75,7 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     polls = _record_progress(page)
 
     page.click("text=Upload a session")
-    _fill_upload_form(page, sim_files)
+    _fill_upload_form(page, sim_files, gap_task)
     page.screenshot(path=str(artifacts / "2-upload-form.png"), full_page=True)
     page.click("#upload-form button[type=submit]")
 
@@ -104,6 +105,13 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     n_traces = sum(per_group.values())
     assert curves.locator("g[class^=legend] .traces").count() == n_traces
     assert curves.locator(".scatterlayer .trace").count() == n_traces
+    # The index rows shade the 6 frames whose angles use the filled fingertip.
+    assert "6 frames use gap-filled markers" in curves.inner_text()
+    shaded = page.evaluate(
+        "() => document.getElementById('plot-curves').layout.shapes"
+        ".filter(s => s.type === 'rect').map(s => s.yref)"
+    )
+    assert shaded == ["y4 domain"], shaded  # one run, in the index row (4th group)
     first_curve_ms = page.evaluate("() => window.UJI_TIMING.firstCurve")
     assert first_curve_ms > 0
     page.screenshot(path=str(artifacts / "5-trial-curves.png"), full_page=False)
