@@ -3,7 +3,6 @@ for the properties the deployment relies on in any case."""
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -17,11 +16,19 @@ COMPOSE = ROOT / "docker-compose.yml"
 ENV = {**os.environ, "DJANGO_SECRET_KEY": "x" * 50}
 
 
-def _compose_available() -> bool:
-    if shutil.which("docker") is None:
-        return False
-    probe = subprocess.run(["docker", "compose", "version"], capture_output=True, timeout=30)
-    return probe.returncode == 0
+def _compose_command() -> list[str] | None:
+    """``docker compose`` (v2), else the standalone ``docker-compose``, else None."""
+    if shutil.which("docker"):
+        probe = subprocess.run(["docker", "compose", "version"], capture_output=True, timeout=30)
+        if probe.returncode == 0:
+            return ["docker", "compose"]
+    if shutil.which("docker-compose"):
+        return ["docker-compose"]
+    return None
+
+
+COMPOSE_CMD = _compose_command()
+needs_compose = pytest.mark.skipif(COMPOSE_CMD is None, reason="docker compose is not installed")
 
 
 @pytest.fixture(scope="module")
@@ -29,10 +36,10 @@ def spec() -> dict:
     return yaml.safe_load(COMPOSE.read_text())
 
 
-@pytest.mark.skipif(not _compose_available(), reason="docker compose is not installed")
+@needs_compose
 def test_docker_compose_config_accepts_the_file():
     out = subprocess.run(
-        ["docker", "compose", "-f", str(COMPOSE), "config", "--format", "json"],
+        [*COMPOSE_CMD, "--env-file", os.devnull, "-f", str(COMPOSE), "config"],
         capture_output=True,
         text=True,
         env=ENV,
@@ -40,15 +47,15 @@ def test_docker_compose_config_accepts_the_file():
         timeout=60,
     )
     assert out.returncode == 0, out.stderr
-    services = json.loads(out.stdout)["services"]
+    services = yaml.safe_load(out.stdout)["services"]
     assert {"db", "redis", "web", "worker", "migrate"} <= set(services)
 
 
-@pytest.mark.skipif(not _compose_available(), reason="docker compose is not installed")
+@needs_compose
 def test_docker_compose_refuses_to_run_without_a_secret_key():
     env = {k: v for k, v in ENV.items() if k != "DJANGO_SECRET_KEY"}
     out = subprocess.run(
-        ["docker", "compose", "-f", str(COMPOSE), "config", "-q"],
+        [*COMPOSE_CMD, "--env-file", os.devnull, "-f", str(COMPOSE), "config", "-q"],
         capture_output=True,
         text=True,
         env=env,
