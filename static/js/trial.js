@@ -267,21 +267,8 @@
 
   /* ---- repetitions ------------------------------------------------------------------- */
 
-  const REP_POINTS = 101; // 0..100 % of the trial's duration
-
-  /* Linear resampling of one curve onto REP_POINTS points; NaN stays NaN. */
-  function resample(values) {
-    const out = new Float32Array(REP_POINTS);
-    const last = values.length - 1;
-    for (let i = 0; i < REP_POINTS; i++) {
-      const pos = (i / (REP_POINTS - 1)) * last;
-      const lo = Math.floor(pos);
-      const hi = Math.min(lo + 1, last);
-      const w = pos - lo;
-      out[i] = values[lo] * (1 - w) + values[hi] * w;
-    }
-    return out;
-  }
+  // Each repetition comes resampled by the server to 0..100 % of its duration.
+  const REP_POINTS = 101;
 
   function meanSd(curves) {
     const mean = new Float32Array(REP_POINTS);
@@ -301,7 +288,7 @@
     const i = table.header.names.indexOf(name);
     if (i < 0) return null;
     const n = table.header.shape[1];
-    return table.data.subarray((i + 1) * n, (i + 2) * n);
+    return table.data.subarray(i * n, (i + 1) * n);
   }
 
   async function setUpRepetitions() {
@@ -317,7 +304,7 @@
     setStatus(status, "Loading the repetitions…");
     let tables;
     try {
-      tables = await Promise.all(meta.repetitions.map((r) => UJI.fetchUjib(r.anglesUrl)));
+      tables = await Promise.all(meta.repetitions.map((r) => UJI.fetchUjib(r.normalisedUrl)));
     } catch (err) {
       setStatus(status, "The repetitions could not be loaded: " + err.message, true);
       return;
@@ -330,9 +317,8 @@
       const curves = [];
       const traces = [];
       meta.repetitions.forEach((rep, k) => {
-        const row = angleRow(tables[k], name);
-        if (!row) return;
-        const c = resample(row);
+        const c = angleRow(tables[k], name);
+        if (!c) return;
         curves.push(c);
         traces.push({ type: "scatter", mode: "lines", x: pct, y: c, name: rep.label,
           line: { width: rep.current ? 2 : 1, color: rep.current ? "#1f77b4" : "#9bb" },

@@ -75,6 +75,7 @@ def _page_urls(session) -> list[str]:
         reverse("web:trial", args=[trial.public_id]),
         reverse("web:trial-angles", args=[result.public_id]),
         reverse("web:trial-markers", args=[result.public_id]),
+        reverse("web:trial-normalised", args=[result.public_id]),
     ]
 
 
@@ -205,6 +206,23 @@ def test_the_marker_data_keeps_every_step_th_frame(alice, processed):
     assert "FT2" in header["names"]
     assert header["segments"], "the 3D view needs lines between markers"
     assert alice.get(url, {"step": "0"}).status_code == 400
+
+
+def test_the_repetition_data_is_each_angle_at_101_instants_of_the_trial(alice, processed):
+    result = processed.trials.get().results.get()
+    _, rows = encoding.unpack(
+        alice.get(reverse("web:trial-angles", args=[result.public_id])).content
+    )
+    header, norm = encoding.unpack(
+        alice.get(reverse("web:trial-normalised", args=[result.public_id])).content
+    )
+    assert norm.shape == (len(header["names"]), 101)
+    np.testing.assert_array_equal(norm[:, 0], rows[1:, 0])  # 0 %: the first frame
+    np.testing.assert_array_equal(norm[:, -1], rows[1:, -1])  # 100 %: the last frame
+    middle = (result.n_frames - 1) / 2  # 50 %: halfway between the two middle frames
+    lo = int(middle)
+    expected = rows[1:, lo] + (middle - lo) * (rows[1:, lo + 1] - rows[1:, lo])
+    np.testing.assert_allclose(norm[:, 50], expected, atol=1e-4)
 
 
 def test_the_upload_form_renders_for_a_contributor(alice, lab):

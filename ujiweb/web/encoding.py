@@ -12,7 +12,9 @@ with no parsing at all. One response is::
 
 ``static/js/ujib.js`` reads it. The layouts are chosen for the page's access pattern:
 angles are angle-major (one contiguous row per curve, handed to Plotly as it is), markers
-are frame-major (one contiguous block per frame of the 3D view).
+are frame-major (one contiguous block per frame of the 3D view), and the repetition overlay
+gets each repetition already resampled to 101 instants, so that overlaying five 10-minute
+repetitions costs kilobytes, not five full tables.
 """
 
 from __future__ import annotations
@@ -157,3 +159,32 @@ def markers_body(
         "segments": pairs,
     }
     return pack(header, pts[::step])
+
+
+def normalised_body(names: Sequence[str], values: np.ndarray, points: int = 101) -> bytes:
+    """The angles of one trial resampled to ``points`` instants of 0..100 % of its duration.
+
+    What the repetition overlay needs of each repetition: a few kilobytes instead of the
+    whole table. Linear interpolation between the two neighbouring frames; an instant next
+    to a missing frame is missing (NaN propagates).
+
+    Parameters
+    ----------
+    values : ndarray, shape (n_frames, n_angles)
+
+    Returns
+    -------
+    bytes
+        Payload of shape ``(n_angles, points)``; the header adds ``names`` and ``n_frames``.
+    """
+    table = np.asarray(values, dtype=np.float64)
+    if table.ndim != 2 or table.shape[1] != len(names) or table.shape[0] < 1:
+        raise ValueError(
+            f"angle table: expected shape (n_frames >= 1, {len(names)}); found {table.shape}"
+        )
+    position = np.linspace(0.0, table.shape[0] - 1, points)
+    lo = np.floor(position).astype(int)
+    hi = np.minimum(lo + 1, table.shape[0] - 1)
+    w = (position - lo)[:, None]
+    resampled = table[lo] * (1.0 - w) + table[hi] * w  # (points, n_angles)
+    return pack({"names": list(names), "n_frames": int(table.shape[0])}, resampled.T)

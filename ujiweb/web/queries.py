@@ -218,3 +218,9 @@ def markers_bytes(user, result: TrialResult, step: int) -> bytes:
         step=step,
         segments=skeleton.segments(),
     )
+
+
+def normalised_bytes(user, result: TrialResult) -> bytes:
+    """The angles of ``result`` at 0..100 % of its duration (the repetition overlay)."""
+    data = processing.angle_data(user, result)
+    return encoding.normalised_body(data.names, data.values)

@@ -22,4 +22,9 @@ urlpatterns = [
     path("trials/<uuid:trial_id>/", trials.trial_detail, name="trial"),
     path("results/<uuid:result_id>/angles.bin", trials.trial_angles, name="trial-angles"),
     path("results/<uuid:result_id>/markers.bin", trials.trial_markers, name="trial-markers"),
+    path(
+        "results/<uuid:result_id>/normalised.bin",
+        trials.trial_normalised,
+        name="trial-normalised",
+    ),
 ]

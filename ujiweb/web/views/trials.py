@@ -38,7 +38,7 @@ def trial_detail(request, trial_id):
                     "label": f"rep. {row.trial.repetition} (task {row.trial.position + 1})",
                     "repetition": row.trial.repetition,
                     "current": row.trial.pk == trial.pk,
-                    "anglesUrl": reverse("web:trial-angles", args=[row.result.public_id]),
+                    "normalisedUrl": reverse("web:trial-normalised", args=[row.result.public_id]),
                 }
                 for row in page.repetitions
             ],
@@ -79,3 +79,10 @@ def trial_markers(request, result_id):
         return HttpResponseBadRequest("step: expected a whole number of frames from 1 to 10000")
     result = processing.trial_result_for(request.user, result_id)
     return _binary(queries.markers_bytes(request.user, result, step))
+
+
+@require_GET
+@login_required
+def trial_normalised(request, result_id):
+    result = processing.trial_result_for(request.user, result_id)
+    return _binary(queries.normalised_bytes(request.user, result))
