@@ -28,6 +28,15 @@ def _compose_command() -> list[str] | None:
 
 
 COMPOSE_CMD = _compose_command()
+
+
+def empty_env(tmp_path: Path) -> str:
+    """An empty env file, so that a developer's .env does not take part."""
+    path = tmp_path / "empty.env"
+    path.write_text("")
+    return str(path)
+
+
 needs_compose = pytest.mark.skipif(COMPOSE_CMD is None, reason="docker compose is not installed")
 
 
@@ -37,9 +46,9 @@ def spec() -> dict:
 
 
 @needs_compose
-def test_docker_compose_config_accepts_the_file():
+def test_docker_compose_config_accepts_the_file(tmp_path):
     out = subprocess.run(
-        [*COMPOSE_CMD, "--env-file", os.devnull, "-f", str(COMPOSE), "config"],
+        [*COMPOSE_CMD, "--env-file", empty_env(tmp_path), "-f", str(COMPOSE), "config"],
         capture_output=True,
         text=True,
         env=ENV,
@@ -52,10 +61,10 @@ def test_docker_compose_config_accepts_the_file():
 
 
 @needs_compose
-def test_docker_compose_refuses_to_run_without_a_secret_key():
+def test_docker_compose_refuses_to_run_without_a_secret_key(tmp_path):
     env = {k: v for k, v in ENV.items() if k != "DJANGO_SECRET_KEY"}
     out = subprocess.run(
-        [*COMPOSE_CMD, "--env-file", os.devnull, "-f", str(COMPOSE), "config", "-q"],
+        [*COMPOSE_CMD, "--env-file", empty_env(tmp_path), "-f", str(COMPOSE), "config", "-q"],
         capture_output=True,
         text=True,
         env=env,
