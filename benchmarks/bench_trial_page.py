@@ -7,8 +7,9 @@ empty cache and then with a warm one, and the script prints, without asserting a
 
 - bytes transferred per resource (HTML, plotly.js, scripts, the float32 angle table, the
   3D view's markers) and in all, from the browser's Resource Timing ``transferSize``;
-- time to first curve: from the start of navigation to the first group of curves drawn
-  (the ``uji:firstCurve`` mark of static/js/trial.js), and to all groups drawn;
+- time to first curve: from the start of navigation to every group of curves drawn (the
+  ``uji:firstCurve`` mark of static/js/trial.js; all groups are one figure, so the first
+  curve and the last appear together);
 - the time the server takes to build the angle response, measured in-process.
 
 Everything runs in a temporary directory (SQLite database, media, collected static files);
@@ -153,8 +154,9 @@ MEASURE = """() => {
     rows.push([new URL(r.name).pathname, r.transferSize, r.encodedBodySize, r.decodedBodySize]);
   }
   const mark = (n) => (performance.getEntriesByName('uji:' + n)[0] || {}).startTime;
-  return { rows, firstCurve: mark('firstCurve'), allCurves: mark('allCurves'),
-           anglesLoaded: mark('anglesLoaded'), dcl: nav.domContentLoadedEventEnd };
+  return { rows, firstCurve: mark('firstCurve'), anglesLoaded: mark('anglesLoaded'),
+           dcl: nav.domContentLoadedEventEnd,
+           decimated: document.getElementById('plot-curves').dataset.decimated };
 }"""
 
 
@@ -165,23 +167,24 @@ def visit(page, url: str) -> dict:
 
 
 def short(path: str) -> str:
-    for key in ("plotly", "angles.bin", "markers.bin", "trial.js", "ujib.js", "site.css"):
-        if key in path:
-            return key
-    return path
+    """``/static/js/trial.7949bc65bf7f.js`` -> ``trial.js``; data URLs by their last part."""
+    parts = path.rsplit("/", 1)[-1].split(".")
+    if len(parts) >= 3 and len(parts[-2]) == 12:  # a hashed static name
+        del parts[-2]
+    return ".".join(parts)
 
 
 def report(title: str, m: dict) -> None:
     print(f"\n{title}")
-    print(f"  {'resource':<14} {'transferred':>13} {'body (wire)':>13} {'body (decoded)':>15}")
+    print(f"  {'resource':<16} {'transferred':>13} {'body (wire)':>13} {'body (decoded)':>15}")
     total = 0
     for name, transferred, encoded, decoded in m["rows"]:
         total += transferred
-        print(f"  {short(name):<14} {transferred:>13,} {encoded:>13,} {decoded:>15,}")
-    print(f"  {'total':<14} {total:>13,}")
-    print(f"  angles in memory at {m['anglesLoaded']:.0f} ms; first curve at "
-          f"{m['firstCurve']:.0f} ms; all groups at {m['allCurves']:.0f} ms "
-          f"(from navigation start; DOMContentLoaded at {m['dcl']:.0f} ms)")  # fmt: skip
+        print(f"  {short(name):<16} {transferred:>13,} {encoded:>13,} {decoded:>15,}")
+    print(f"  {'total':<16} {total:>13,}")
+    print(f"  from navigation start: DOMContentLoaded {m['dcl']:.0f} ms, angles in memory "
+          f"{m['anglesLoaded']:.0f} ms, every curve drawn (time to first curve) "
+          f"{m['firstCurve']:.0f} ms; drawn as min-max envelope: {m['decimated']}")  # fmt: skip
 
 
 def main() -> None:
@@ -198,7 +201,7 @@ def main() -> None:
         seconds, size = server_side_angle_time()
         n = round(args.minutes * 60 * args.rate)
         print(f"angle response: {size:,} bytes for {n:,} frames, built in {seconds * 1e3:.0f} ms "
-              "server-side (no decimation: every frame is sent and drawn)")  # fmt: skip
+              "server-side; every frame is sent (float32)")  # fmt: skip
 
         server = start_server(args.port, work / "gunicorn.log")
         try:
