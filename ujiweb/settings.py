@@ -297,6 +297,8 @@ UJIWEB_RUN_LEASE_SECONDS = env_float("UJIWEB_RUN_LEASE_SECONDS", 60.0, minimum=1
 # Bounded retries of transient failures (database or storage unreachable).
 UJIWEB_RUN_MAX_RETRIES = env_int("UJIWEB_RUN_MAX_RETRIES", 3, minimum=0)
 UJIWEB_RUN_RETRY_DELAY_SECONDS = env_float("UJIWEB_RUN_RETRY_DELAY_SECONDS", 10.0, minimum=0.0)
+# Claims of a run whose worker died before it is given up as failed.
+UJIWEB_RUN_MAX_ATTEMPTS = env_int("UJIWEB_RUN_MAX_ATTEMPTS", 3, minimum=1)
 # How many times a delivery waits for another worker's live lease before giving up.
 UJIWEB_RUN_MAX_WAITS = env_int("UJIWEB_RUN_MAX_WAITS", 30, minimum=0)
 

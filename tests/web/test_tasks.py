@@ -158,6 +158,39 @@ def test_a_run_whose_worker_died_is_computed_again_cleanly(queued, settings):
     assert "/a2/" in run.trial_results.get().angles.file.name
 
 
+def test_the_files_of_a_dead_attempt_are_removed_once_a_later_one_succeeds(
+    queued, settings, media_root
+):
+    dead = services.claim_run(queued.pk, worker="dead-host:4242")
+    lab = queued.session.subject.lab
+    folder = media_root / f"labs/{lab.public_id}/runs/{queued.public_id}/a{dead.attempt}/x"
+    folder.mkdir(parents=True)
+    (folder / "grasp.mot").write_text("half-written")
+    ProcessingRun.objects.filter(pk=queued.pk).update(
+        heartbeat_at=timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
+    )
+
+    process_run.apply(args=[queued.pk])
+
+    assert not (folder / "grasp.mot").exists()
+    result = TrialResult.objects.get(run=queued)
+    assert result.mot.file.storage.exists(result.mot.file.name)
+
+
+def test_a_run_whose_workers_keep_dying_is_given_up_as_failed(queued, settings):
+    settings.UJIWEB_RUN_MAX_ATTEMPTS = 2
+    stale = timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
+    for _ in range(2):
+        assert isinstance(services.claim_run(queued.pk, worker="oom:1"), services.Claim)
+        ProcessingRun.objects.filter(pk=queued.pk).update(heartbeat_at=stale)
+
+    assert process_run.apply(args=[queued.pk]).get() == "abandoned"
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.FAILED and run.error == services.ABANDONED
+    assert run.attempts == 2
+
+
 def test_a_delivery_waits_while_another_worker_holds_a_live_lease(queued, settings):
     settings.UJIWEB_RUN_MAX_WAITS = 2
     live = services.claim_run(queued.pk, worker="busy-host:1")

@@ -185,6 +185,18 @@ def execute(claim: Claim) -> None:
             claim, outputs=outputs, report=report, model=model, timings=timings
         ):
             raise ClaimLost(f"run {claim.run_id}: claim lost before the results were recorded")
+    _remove_dead_attempts(lab, run, claim.attempt)
+
+
+def _remove_dead_attempts(lab, run: ProcessingRun, attempt: int) -> None:
+    """Files of earlier attempts of this run: no row refers to them (their claim was void)."""
+    for earlier in range(1, attempt):
+        try:
+            files.delete_tree(f"labs/{lab.public_id}/runs/{run.public_id}/a{earlier}")
+        except Exception:  # cleanup must never fail a run that succeeded
+            log.warning(
+                "could not remove attempt %s files of run %s", earlier, run.pk, exc_info=True
+            )
 
 
 def _fetch_checked(stored: StoredFile | None, item: dict, directory: Path, k: int) -> Path:

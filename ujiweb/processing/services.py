@@ -42,6 +42,13 @@ from ujiweb.studies.models import Session, StoredFile, Trial
 log = logging.getLogger(__name__)
 
 
+ABANDONED = (
+    "Processing stopped several times without finishing: the worker processing this run was "
+    "lost each time (for example, it ran out of memory). It is not tried again; ask the "
+    "administrators."
+)
+
+
 class RunInProgress(Exception):
     """The session already has a queued or running run."""
 
@@ -180,7 +187,8 @@ class Claim:
 
 @dataclass(frozen=True)
 class Refusal:
-    """Why a claim failed: the run is ``gone``, ``done`` or ``busy`` (another live worker)."""
+    """Why a claim failed: the run is ``gone``, ``done``, ``busy`` (another live worker) or
+    ``abandoned`` (its workers died too often; it was just marked failed)."""
 
     reason: str
     retry_in: float = 0.0
@@ -195,13 +203,26 @@ def claim_run(run_id: int, *, worker: str) -> Claim | Refusal:
     now = timezone.now()
     token = uuid.uuid4()
     expired = now - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS)
+    lease_expired = Q(heartbeat_at__lt=expired) | Q(heartbeat_at__isnull=True)
+    # A run whose worker died this many times (say, out of memory on a huge file) would
+    # kill every worker it is redelivered to: end it instead of claiming it again.
+    abandoned = ProcessingRun.objects.filter(
+        lease_expired,
+        pk=run_id,
+        status=RunStatus.RUNNING,
+        attempts__gte=settings.UJIWEB_RUN_MAX_ATTEMPTS,
+    ).update(
+        status=RunStatus.FAILED,
+        error=ABANDONED,
+        stage="Failed",
+        finished_at=now,
+        claim_token=None,
+    )
+    if abandoned:
+        return Refusal("abandoned")
     claimed = (
         ProcessingRun.objects.filter(pk=run_id)
-        .filter(
-            Q(status=RunStatus.QUEUED)
-            | Q(status=RunStatus.RUNNING, heartbeat_at__lt=expired)
-            | Q(status=RunStatus.RUNNING, heartbeat_at__isnull=True)
-        )
+        .filter(Q(status=RunStatus.QUEUED) | (Q(status=RunStatus.RUNNING) & lease_expired))
         .update(
             status=RunStatus.RUNNING,
             claim_token=token,
@@ -219,7 +240,9 @@ def claim_run(run_id: int, *, worker: str) -> Claim | Refusal:
         )
     )
     if claimed:
-        attempt = ProcessingRun.objects.values_list("attempts", flat=True).get(pk=run_id)
+        attempt = ProcessingRun.objects.values_list("attempts", flat=True).get(
+            pk=run_id, claim_token=token
+        )
         return Claim(run_id=run_id, token=token, attempt=attempt)
     row = ProcessingRun.objects.filter(pk=run_id).values("status", "heartbeat_at").first()
     if row is None:

@@ -68,7 +68,7 @@ def process_run(self, run_id: int, failures: int = 0) -> str:
                 log.warning("run %s still held by another worker; giving up", run_id)
                 return "busy"
             raise self.retry(countdown=claim.retry_in)
-        return claim.reason  # "done" or "gone": nothing to do
+        return claim.reason  # "done", "gone" or "abandoned": nothing to do
     return _run(self, claim, failures)
 
 

@@ -155,3 +155,24 @@ def delete_quietly(names: list[str]) -> None:
             default_storage.delete(name)
         except OSError:
             pass
+
+
+def delete_tree(prefix: str) -> int:
+    """Delete every stored file under ``prefix`` (a folder); returns how many went.
+
+    Best effort: a file that cannot be listed or removed stays (it is only unreferenced).
+    """
+    try:
+        dirs, names = default_storage.listdir(prefix)
+    except (FileNotFoundError, NotADirectoryError):
+        return 0
+    count = 0
+    for name in names:
+        try:
+            default_storage.delete(f"{prefix}/{name}")
+            count += 1
+        except OSError:
+            pass
+    for d in dirs:
+        count += delete_tree(f"{prefix}/{d}")
+    return count
