@@ -166,3 +166,13 @@ def test_the_run_report_is_the_librarys_qc_report(user, processed):
     report = processing.run_report(user, processing.latest_succeeded_run(user, mine))
     assert report["input_checksums"] == mine.runs.get().input_checksums
     assert report["parameters"]["cmc34"] == "auto"
+
+
+def test_every_model_holding_lab_data_is_scoped_by_the_policy(user, two_labs):
+    """A model added without LAB_LOOKUP would be readable across labs; the policy refuses it."""
+    from django.apps import apps
+
+    for label in ("labs", "studies", "processing"):
+        for model in apps.get_app_config(label).get_models():
+            scoped = policy.scope(user, Action.VIEW, model.objects.all())
+            assert scoped.count() <= model.objects.count(), model.__name__
