@@ -225,6 +225,25 @@ def test_the_repetition_data_is_each_angle_at_101_instants_of_the_trial(alice, p
     np.testing.assert_allclose(norm[:, 50], expected, atol=1e-4)
 
 
+def _upload_fields(lab, **fields) -> dict:
+    """The upload form's POST data for a new subject with default options, plus ``fields``."""
+    return {"lab": lab.pk, **UPLOAD_DEFAULTS, **fields}
+
+
+UPLOAD_DEFAULTS = {
+    "subject": "",
+    "subject_code": "S09",
+    "sex": "unspecified",
+    "handedness": "unspecified",
+    "date": "2026-03-02",
+    "side": "auto",
+    "cmc34": "auto",
+    "max_gap": "10",
+    "tasks-TOTAL_FORMS": "1",
+    "tasks-INITIAL_FORMS": "0",
+}
+
+
 def test_the_upload_form_renders_for_a_contributor(alice, lab):
     html = alice.get(reverse("web:upload")).content.decode()
     assert 'name="ref1"' in html and 'name="ref2"' in html
@@ -241,25 +260,17 @@ def test_an_upload_with_an_unreadable_task_file_shows_the_problem_and_queues_not
     bad = SimpleUploadedFile("broken.csv", b"this is not a capture\n1,2,3\n", "text/csv")
     response = alice.post(
         reverse("web:upload"),
-        {
-            "lab": lab.pk,
-            "subject": "",
-            "subject_code": "S09",
-            "sex": "unspecified",
-            "handedness": "unspecified",
-            "date": "2026-03-02",
-            "side": "auto",
-            "cmc34": "auto",
-            "max_gap": "10",
-            "ref1": ref1,
-            "ref2": ref2,
-            "tasks-TOTAL_FORMS": "1",
-            "tasks-INITIAL_FORMS": "0",
-            "tasks-0-file": bad,
-            "tasks-0-label": "Pinch",
-            "tasks-0-grasp_type": "9",
-            "tasks-0-repetition": "1",
-        },
+        _upload_fields(
+            lab,
+            ref1=ref1,
+            ref2=ref2,
+            **{
+                "tasks-0-file": bad,
+                "tasks-0-label": "Pinch",
+                "tasks-0-grasp_type": "9",
+                "tasks-0-repetition": "1",
+            },
+        ),
     )
     assert response.status_code == 422
     task_form = response.context["tasks"].forms[0]
@@ -267,6 +278,55 @@ def test_an_upload_with_an_unreadable_task_file_shows_the_problem_and_queues_not
     assert "broken.csv" in " ".join(task_form.errors["file"])
     assert sent == []
     assert not lab.subjects.exists()
+
+
+def _without_ft3(directory):
+    from kinematics.io.vicon_csv import write_vicon_csv
+
+    sim = simulate.simulate_session(seed=11, duration_s=3.0)
+    task = dataclasses.replace(
+        sim.task, markers=tuple(c for c in sim.task.markers if c.name != "FT3")
+    )
+    write_vicon_csv(directory / "no_ft3.csv", task)
+    return directory / "no_ft3.csv", "task marker FT3 is missing"
+
+
+def _at_120_hz(directory):
+    from kinematics.io.vicon_csv import write_vicon_csv
+
+    sim = simulate.simulate_session(seed=11, duration_s=3.0, rate_hz=120.0)
+    write_vicon_csv(directory / "fast.csv", sim.task)
+    return directory / "fast.csv", "frame rate 120 Hz differs from Ref1"
+
+
+@pytest.mark.parametrize("make_bad", [_without_ft3, _at_120_hz], ids=["marker", "rate"])
+def test_a_problem_with_one_task_file_is_shown_on_that_files_row_only(
+    alice, lab, sim_files, sent, tmp_path, make_bad
+):
+    from django.core.files.uploadedfile import SimpleUploadedFile
+
+    bad_path, expected = make_bad(tmp_path)
+    ref1, ref2, good = sim_files.uploads()
+    bad = SimpleUploadedFile(bad_path.name, bad_path.read_bytes(), "text/csv")
+    form = _upload_fields(
+        lab,
+        ref1=ref1,
+        ref2=ref2,
+        **{
+            "tasks-TOTAL_FORMS": "2",
+            "tasks-0-file": good,
+            "tasks-0-repetition": "1",
+            "tasks-1-file": bad,
+            "tasks-1-repetition": "2",
+        },
+    )
+    response = alice.post(reverse("web:upload"), form)
+    assert response.status_code == 422
+    rows = response.context["tasks"].forms
+    assert not rows[0].errors
+    assert expected in " ".join(rows[1].errors["file"])
+    assert expected in response.content.decode()
+    assert sent == []
 
 
 def test_a_viewer_cannot_open_the_upload_form(client, make_user, lab):
