@@ -14,7 +14,7 @@ import numpy as np
 
 from kinematics.errors import KinematicsInputError
 from kinematics.io._common import PathLike
-from kinematics.io.fastfmt import format_table
+from kinematics.io.fastfmt import iter_table, write_text
 
 if TYPE_CHECKING:
     from kinematics.pipeline import AngleTable
@@ -47,7 +47,7 @@ def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 6) ->
             f" filled {np.shape(table.filled)} and {table.frames.shape[0]} frames do not match"
         )
     header = ",".join(["frame", "time", *table.names, *(f"{a}_filled" for a in table.names)])
-    body = format_table(
+    rows = iter_table(
         [
             (table.frames, 0),
             (table.time, 6),
@@ -56,5 +56,4 @@ def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 6) ->
         ],
         sep=",",
     )
-    out.write_bytes(header.encode("utf-8") + b"\n" + body)
-    return out
+    return write_text(out, header + "\n", rows)

@@ -26,11 +26,13 @@ by default); infinities become ``inf`` and ``-inf``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 import numpy as np
 
-__all__ = ["MAX_DIGITS", "format_table"]
+__all__ = ["MAX_DIGITS", "format_table", "iter_table", "write_text"]
 
 MAX_DIGITS = 16  # integer and decimal digits of one value together (exact below 2**53)
 _ROWS_PER_CHUNK = 512
@@ -45,7 +47,21 @@ def format_table(
     newline: str = "\n",
     nan: str = "",
 ) -> bytes:
+    """Text of a table: :func:`iter_table` joined."""
+    return b"".join(iter_table(blocks, sep=sep, newline=newline, nan=nan))
+
+
+def iter_table(
+    blocks: Sequence[tuple[np.ndarray, int]],
+    *,
+    sep: str = ",",
+    newline: str = "\n",
+    nan: str = "",
+) -> Iterator[memoryview]:
     """Text of a table whose columns come in blocks that share a number of decimals.
+
+    The text comes in pieces of a few thousand rows, to write to a file one after the other
+    (no copy of the whole text is made).
 
     Parameters
     ----------
@@ -59,10 +75,10 @@ def format_table(
     nan : str
         Text of a NaN cell (at most 8 characters).
 
-    Returns
-    -------
-    bytes
-        ASCII text, one line per row.
+    Yields
+    ------
+    memoryview
+        ASCII text of consecutive rows, one line per row.
 
     Raises
     ------
@@ -80,7 +96,7 @@ def format_table(
     # the last column ends with the line break instead of the separator: its own layout
     columns = [(m, int(d), sep) for m, (_, d) in zip(mats, blocks, strict=True) if m.shape[1]]
     if not columns or not n:
-        return b""
+        return
     m, d, _ = columns.pop()
     if m.shape[1] > 1:
         columns.append((m[:, :-1], d, sep))
@@ -88,7 +104,6 @@ def format_table(
     layouts = [_Layout(m, d, end, nan) for m, d, end in columns]
     n_words = max(lay.n_words for lay in layouts)
     spans = np.cumsum([0] + [m.shape[1] for m, _, _ in columns])
-    parts = []
     for lo in range(0, n, _ROWS_PER_CHUNK):
         hi = min(lo + _ROWS_PER_CHUNK, n)
         fields = np.zeros((hi - lo, int(spans[-1]), n_words), np.uint64)
@@ -101,8 +116,17 @@ def format_table(
             for i, w in enumerate(words, start=n_words - len(words)):
                 fields[:, cols, i] = w.reshape(shape)
             lens[:, cols] = ln.reshape(shape)
-        parts.append(_place(fields.reshape(-1, n_words), lens.ravel()))
-    return b"".join(parts)
+        yield _place(fields.reshape(-1, n_words), lens.ravel())
+
+
+def write_text(path: str | os.PathLike[str], header: str, rows: Iterator[memoryview]) -> Path:
+    """Write ``header`` (UTF-8) then the pieces of :func:`iter_table` to ``path``."""
+    out = Path(path)
+    with out.open("wb") as fh:
+        fh.write(header.encode("utf-8"))
+        for piece in rows:
+            fh.write(piece)
+    return out
 
 
 def _as_matrix(values: np.ndarray) -> np.ndarray:
@@ -285,7 +309,7 @@ class _Layout:
         return words, lens
 
 
-def _place(fields: np.ndarray, lens: np.ndarray) -> bytes:
+def _place(fields: np.ndarray, lens: np.ndarray) -> memoryview:
     """Lay right-aligned fields (n_cells, words) end to end; lens (n_cells,) their texts."""
     width = 8 * fields.shape[1]
     ends = np.cumsum(lens) + width  # room in front for the first field's leading bytes
@@ -293,4 +317,4 @@ def _place(fields: np.ndarray, lens: np.ndarray) -> bytes:
     view = np.ndarray((out.size - width + 1,), dtype=f"V{width}", buffer=out, strides=(1,))
     # last cell first: each field is written before the fields of the cells in front of it
     view[ends[::-1] - width] = fields.view(f"V{width}").ravel()[::-1]
-    return out[width:-1].tobytes()
+    return out[width:-1].data  # a memoryview: no copy

@@ -54,7 +54,7 @@ def _byte_masks() -> np.ndarray:
 _BYTEMASK = _byte_masks()
 _POW10 = 10.0 ** np.arange(23)  # exact in float64 up to 1e22
 _KEEP8 = np.append(_BYTEMASK[:9, 0], _BYTEMASK[8, 0])  # index 9 stands for "longer than 8"
-_SIGNED_POW10 = np.concatenate([_POW10[:9], -_POW10[:9]])  # 10**k, then -10**k
+_SIGNED_POW10 = np.concatenate([_POW10[:16], -_POW10[:16]])  # 10**k, then -10**k
 
 _NUMBER = re.compile(rb"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*|\s*[+-]?(nan|inf)\s*", re.I)
 
@@ -176,7 +176,7 @@ def _parse_chunk(
     last = lens[n_cols - 1 :: n_cols]
     last -= (x.take(row_ends - 1, mode="clip") == _CR) & (last > 0)
     starts += lo
-    values = _convert(win8, win16, starts, lens)
+    values = _convert(buf, win8, win16, starts, lens)
     bad = np.flatnonzero(np.isnan(values) & (lens > 0))
     for i in bad:  # only the rare cells no vectorised route covers (or not numbers at all)
         cell = buf[starts[i] : starts[i] + lens[i]].tobytes()
@@ -197,19 +197,23 @@ def _raise_row_length(x: np.ndarray, seps: np.ndarray, n_cols: int, row0: int, c
 
 
 def _convert(
-    win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
+    buf: np.ndarray, win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
 ) -> np.ndarray:
     """float64 of cells; NaN for empty cells and for cells left to the per-cell route."""
-    mant, k, ok = _digits8(win8, starts, lens)
-    values = mant / _SIGNED_POW10.take(k, mode="clip")  # exact / exact power of ten: one rounding
+    if np.count_nonzero(lens > 9) > lens.size // 4:  # mostly long cells: all the 16-byte way
+        mant, k, ok = _digits16(win16, starts, lens)
+        values = mant / _SIGNED_POW10.take(k, mode="clip")
+    else:
+        mant, k, ok = _digits8(buf, win8, starts, lens)
+        values = mant / _SIGNED_POW10.take(k, mode="clip")  # exact / exact: one rounding
+        long = np.flatnonzero(~ok & (lens >= 8))
+        if long.size:
+            mant, k, ok_long = _digits16(win16, starts[long], lens[long])
+            values[long] = mant / _SIGNED_POW10.take(k, mode="clip")
+            ok[long] = ok_long
     if ok.all():
         return values
     values[~ok] = np.nan
-    long = np.flatnonzero(~ok & (lens >= 8))
-    if long.size:
-        mant, scale, ok_long = _digits16(win16, starts[long], lens[long])
-        values[long[ok_long]] = mant[ok_long] / _POW10.take(-scale[ok_long])
-        ok[long] = ok_long
     rest = np.flatnonzero(~ok & (lens > 0))
     if rest.size:  # exponents: split each cell at its E and convert both halves
         values[rest] = _convert_exponents(win8, win16, starts[rest], lens[rest])
@@ -238,15 +242,19 @@ def _first_byte(words: np.ndarray) -> np.ndarray:
     return np.bitwise_count(words - _U(1)) >> np.uint8(3)
 
 
-def _digits8(win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
-    """Cells of at most 8 bytes as ``mant / _SIGNED_POW10[k]``: (mant, k, ok).
+def _digits8(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
+    """Cells of at most 8 bytes after their sign as ``mant / _SIGNED_POW10[k]``: (mant, k, ok).
 
     ``mant`` is the exact integer of the digits (float64), ``k`` (uint8) indexes the
     signed exact power of ten to divide by, ``ok`` is False for cells that are empty,
-    longer than 8 bytes or not a plain decimal number.
+    longer or not a plain decimal number.
     """
-    win = win8[starts].view(np.uint8).reshape(-1, 8)
-    n = np.minimum(lens, 9).astype(np.uint8)
+    first = buf.take(starts)
+    neg = first == _MINUS
+    signed = neg | (first == _PLUS)
+    # the window starts after the sign: "-1046.47" and "-0.123456" fit in 8 bytes
+    win = win8[starts + signed].view(np.uint8).reshape(-1, 8)
+    n = np.minimum(lens - signed, 9).astype(np.uint8)
     keep = _KEEP8.take(n)
     d = win - np.uint8(48)
     isdig = d < 10
@@ -254,9 +262,7 @@ def _digits8(win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: i
     n_dig = np.bitwise_count(isdig.view(np.uint64)[:, 0] & keep)
     dots = (win == _DOT).view(np.uint64)[:, 0] & keep
     n_dot = np.bitwise_count(dots)
-    first = win[:, 0]
-    neg = first == _MINUS
-    ok = (n_dig + n_dot + (neg | (first == _PLUS)) == n) & (n_dot <= 1) & (n_dig > 0)
+    ok = (n_dig + n_dot == n) & (n_dot <= 1) & (n_dig > 0)
     # without a point, place one after the last byte (8-digit integers go the long way)
     point = np.minimum(_first_byte(dots), n)
     ok &= point < 8
@@ -264,11 +270,11 @@ def _digits8(win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: i
     # move the digits in front of the point one byte up, into the point's byte
     packed = ((digits & below) << _S8) | (digits & ~below)
     mant = _swar8(packed).astype(np.float64)
-    return mant, (np.uint8(7) - point) + np.uint8(9) * neg, ok
+    return mant, (np.uint8(7) - point) + np.uint8(16) * neg, ok
 
 
 def _digits16(win16: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
-    """Cells of 8 to 15 bytes as ``mant * 10**scale``: (mant, scale, ok)."""
+    """Cells of up to 15 bytes as ``mant / _SIGNED_POW10[k]``: (mant, k, ok), see _digits8."""
     win = win16[starts].view(np.uint8).reshape(-1, 16)
     n = np.minimum(lens, 16)
     keep = _BYTEMASK.take(n, axis=0)
@@ -290,8 +296,7 @@ def _digits16(win16: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type:
     front = _swar8(digits[:, 0] & head[:, 0]) * _T1E8 + _swar8(digits[:, 1] & head[:, 1])
     # the digits in front of the point weigh ten times too much in `whole`: take it back
     mant = (whole - front + front // _T10).astype(np.float64)
-    np.negative(mant, out=mant, where=neg)
-    return mant, point - 15, ok
+    return mant, (15 - point) + 16 * neg, ok
 
 
 def _convert_exponents(
@@ -325,15 +330,6 @@ def _convert_exponents(
 
 def _digits_any(win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
     """Cells of up to 15 bytes as ``mant * 10**scale`` (mant signed): (mant, scale, ok)."""
-    mant, scale = np.zeros(lens.size), np.zeros(lens.size, np.int64)
-    ok = np.zeros(lens.size, bool)
-    short = np.flatnonzero(lens <= 8)
-    if short.size:
-        m, k, ok[short] = _digits8(win8, starts[short], lens[short])
-        k = np.minimum(k, 17).astype(np.int64)
-        mant[short] = np.where(k >= 9, -m, m)
-        scale[short] = -(k % 9)
-    long = np.flatnonzero(lens > 8)
-    if long.size:
-        mant[long], scale[long], ok[long] = _digits16(win16, starts[long], lens[long])
-    return mant, scale, ok
+    mant, k, ok = _digits16(win16, starts, lens)
+    k = np.minimum(k, 31).astype(np.int64)
+    return np.where(k >= 16, -mant, mant), -(k % 16), ok

@@ -34,7 +34,7 @@ import numpy as np
 from kinematics.errors import KinematicsInputError
 from kinematics.io import fastparse
 from kinematics.io._common import PathLike, decode_line, read_bytes
-from kinematics.io.fastfmt import format_table
+from kinematics.io.fastfmt import iter_table, write_text
 
 __all__ = ["read_mot", "write_mot"]
 
@@ -93,9 +93,8 @@ def write_mot(
             "",
         ]
     )
-    body = format_table([(time, decimals), (values, decimals)], sep="\t", nan=nan)
-    out.write_bytes(header.encode("utf-8") + body)
-    return out
+    rows = iter_table([(time, decimals), (values, decimals)], sep="\t", nan=nan)
+    return write_text(out, header, rows)
 
 
 def read_mot(path: PathLike) -> tuple[list[str], np.ndarray]:

@@ -35,7 +35,7 @@ from kinematics.io._common import (
     source_name,
     unit_scale,
 )
-from kinematics.io.fastfmt import format_table
+from kinematics.io.fastfmt import iter_table, write_text
 
 __all__ = ["parse_trc", "read_trc", "write_trc"]
 
@@ -222,6 +222,5 @@ def write_trc(
     # every row ends with a tab, as OpenSim's own writer does: without it OpenSim's reader
     # drops the empty cells of a missing last marker and refuses the row
     end = np.full(n, np.nan)
-    body = format_table([(frames, 0), (time, 6), (xyz, decimals), (end, 0)], sep="\t")
-    out.write_bytes(header.encode("utf-8") + body)
-    return out
+    rows = iter_table([(frames, 0), (time, 6), (xyz, decimals), (end, 0)], sep="\t")
+    return write_text(out, header, rows)

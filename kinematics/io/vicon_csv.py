@@ -41,7 +41,7 @@ from kinematics.io._common import (
     source_name,
     unit_scale,
 )
-from kinematics.io.fastfmt import format_table
+from kinematics.io.fastfmt import iter_table
 
 __all__ = ["parse_vicon_csv", "read_vicon_csv", "write_vicon_csv"]
 
@@ -122,7 +122,7 @@ def read_vicon_csv(path: PathLike, *, name: str | None = None) -> Capture:
 
 def parse_vicon_csv(data: bytes, source: str) -> Capture:
     """:func:`read_vicon_csv` on the file's bytes; ``source`` names it in messages."""
-    if not data.strip(b" \t\r\n,"):
+    if not data[:4096].strip(b" \t\r\n,") and not data.strip(b" \t\r\n,"):
         raise KinematicsInputError(f"{source}, line 1: the file is empty")
     if looks_binary(data[:65536]):
         raise KinematicsInputError(
@@ -325,19 +325,21 @@ def _trajectories(
                 f"marker {label!r}: expected components X,Y,Z, found {','.join(comps)}",
             )
         unit = sec.units[s]
-        scale = unit_scale(unit) if unit in ("mm", "m") else None
-        if scale is None or any(u != unit for u in sec.units[s : s + 3]):
+        if unit not in ("mm", "m") or any(u != unit for u in sec.units[s : s + 3]):
             raise text.error(
                 sec.units_at,
                 f"marker {label!r}: expected units mm or m, found "
                 f"{','.join(sec.units[s : s + 3])!r}",
             )
         file_units = file_units or unit
+    # every channel is a view of its three columns of the block (no copy)
+    for label, s in zip(sec.labels, sec.starts, strict=True):
         xyz = values[:, s : s + 3]
         if sec.legacy and _LEGACY_OUTPUT.search(label):
-            outputs.append(channel(label, "deg", xyz.copy()))
+            outputs.append(channel(label, "deg", xyz))
             continue
-        markers.append(channel(label, "mm", xyz * scale if scale != 1.0 else xyz.copy()))
+        scale = unit_scale(sec.units[s]) or 1.0
+        markers.append(channel(label, "mm", xyz * scale if scale != 1.0 else xyz))
     return markers, outputs, file_units or "mm"
 
 
@@ -345,7 +347,7 @@ def _model_outputs(sec: _Section, values: np.ndarray) -> list[Channel]:
     out = []
     for label, s, w in zip(sec.labels, sec.starts, sec.widths, strict=True):
         units = list(dict.fromkeys(u for u in sec.units[s : s + w] if u))
-        out.append(channel(label, ",".join(units), values[:, s : s + w].copy()))
+        out.append(channel(label, ",".join(units), values[:, s : s + w]))
     return out
 
 
@@ -389,45 +391,39 @@ def write_vicon_csv(
     Path
         The file written.
     """
-    n = capture.n_frames
-    frame_cols = (capture.frames.astype(np.float64), 0), (np.zeros(n), 0)
-    chunks = []
-    for title, chans, unit in (
-        ("Model Outputs", capture.model_outputs, None),
-        ("Trajectories", capture.markers, "mm"),
-    ):
-        if chans:
-            chunks.append(
-                _section_text(title, capture.rate_hz, chans, unit, frame_cols, decimals, newline)
-            )
-    if not chunks:
+    sections = [
+        (title, chans, unit)
+        for title, chans, unit in (
+            ("Model Outputs", capture.model_outputs, None),
+            ("Trajectories", capture.markers, "mm"),
+        )
+        if chans
+    ]
+    if not sections:
         raise KinematicsInputError(
             f"{capture.source}: nothing to write (no markers, no model outputs)"
         )
+    frame_cols = [(capture.frames.astype(np.float64), 0), (np.zeros(capture.n_frames), 0)]
     out = Path(path)
-    out.write_bytes(newline.encode().join(chunks))
+    with out.open("wb") as fh:
+        for i, (title, chans, unit) in enumerate(sections):
+            if i:
+                fh.write(newline.encode())  # the blank line between sections
+            fh.write(_section_header(title, capture.rate_hz, chans, unit, newline).encode())
+            values = np.concatenate([ch.values for ch in chans], axis=1)
+            for piece in iter_table([*frame_cols, (values, decimals)], sep=",", newline=newline):
+                fh.write(piece)
     return out
 
 
-def _section_text(
-    title: str,
-    rate: float,
-    chans: Sequence[Channel],
-    unit: str | None,
-    frame_cols: tuple[tuple[np.ndarray, int], ...],
-    decimals: int,
-    newline: str,
-) -> bytes:
+def _section_header(
+    title: str, rate: float, chans: Sequence[Channel], unit: str | None, newline: str
+) -> str:
     names, comps, units = ["", ""], ["Frame", "Sub Frame"], ["", ""]
     for ch in chans:
         k = ch.values.shape[1]
         names += [ch.label] + [""] * (k - 1)
         comps += ["X", "Y", "Z"][:k] if k <= 3 else [f"C{i + 1}" for i in range(k)]
         units += [unit or ch.units.split(",")[0]] * k
-    header = (
-        newline.join([title, f"{rate:g}", ",".join(names), ",".join(comps), ",".join(units)])
-        + newline
-    )
-    values = np.concatenate([ch.values for ch in chans], axis=1)
-    body = format_table([*frame_cols, (values, decimals)], sep=",", newline=newline)
-    return header.encode("utf-8") + body
+    lines = [title, f"{rate:g}", ",".join(names), ",".join(comps), ",".join(units)]
+    return newline.join(lines) + newline

@@ -1,0 +1,120 @@
+"""Speed of the file readers and writers on a 10-minute, 100 Hz capture (60,000 frames).
+
+Builds a synthetic Vicon Nexus CSV export (a Model Outputs section with 3 arm outputs, then
+a Trajectories section with 33 markers, CRLF, 1% of the samples missing) in a temporary
+directory, then prints, without asserting anything:
+
+- the parse time of ``pandas.read_csv`` (one call per section, ``skiprows`` past its header)
+  and of ``read_vicon_csv`` (the whole file, both sections), and their ratio;
+- the write times of ``write_mot`` (30 angle columns), ``write_trc`` (33 markers) and
+  ``write_angles_csv`` (75 angles and their 75 fill flags), and the text formatting rate.
+
+Usage: python benchmarks/bench_io.py [--frames 60000] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from kinematics.capture import Capture, Channel
+from kinematics.io.angles_csv import write_angles_csv
+from kinematics.io.mot import write_mot
+from kinematics.io.trc import write_trc
+from kinematics.io.vicon_csv import read_vicon_csv, write_vicon_csv
+from kinematics.pipeline import AngleTable
+
+
+def best_of(repeat: int, fn: Callable[[], object]) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def synthetic_capture(n: int, rng: np.random.Generator) -> Capture:
+    """33 markers wandering around a hand-sized volume (mm), 3 arm outputs (deg)."""
+    frames = np.arange(1, n + 1)
+    markers = []
+    for k in range(33):
+        walk = np.cumsum(rng.normal(0, 0.5, (n, 3)), axis=0) + rng.uniform(-900, 1400, 3)
+        walk[rng.random(n) < 0.01] = np.nan
+        label = f"Subject 01:M{k:02d}"
+        markers.append(Channel(label, label.split(":")[1], "Subject 01", "mm", walk))
+    outputs = []
+    for label in ("RShoulderAngles", "RElbowAngles", "RWristAngles"):
+        angles = 40 * np.sin(np.linspace(0, 60, n)[:, None] + rng.uniform(0, 6, 3))
+        outputs.append(Channel(f"Subject 01:{label}", label, "Subject 01", "deg", angles))
+    return Capture("bench.csv", "vicon-csv", 100.0, frames, "mm", tuple(markers), tuple(outputs))
+
+
+def pandas_parse(path: Path, n: int) -> None:
+    """Parse both sections with pandas: Model Outputs rows 6..n+5, then the Trajectories."""
+    pd.read_csv(path, skiprows=5, nrows=n, header=None)
+    pd.read_csv(path, skiprows=5 + n + 1 + 5, header=None)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--frames", type=int, default=60_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    n = args.frames
+    rng = np.random.default_rng(0)
+    capture = synthetic_capture(n, rng)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        csv = out / "bench.csv"
+        t_write_csv = best_of(1, lambda: write_vicon_csv(csv, capture, decimals=3))
+        size = csv.stat().st_size / 1e6
+        print(f"capture: {n} frames, 33 markers, 3 model outputs; CSV {size:.1f} MB")
+        print(f"write_vicon_csv           {t_write_csv:7.3f} s")
+
+        t_pandas = best_of(args.repeat, lambda: pandas_parse(csv, n))
+        t_read = best_of(args.repeat, lambda: read_vicon_csv(csv))
+        print(f"pandas.read_csv (parse)   {t_pandas:7.3f} s")
+        print(
+            f"read_vicon_csv            {t_read:7.3f} s   ratio to pandas {t_read / t_pandas:.2f}"
+        )
+
+        time_s = (capture.frames - 1) / capture.rate_hz
+        angles = np.cumsum(rng.normal(0, 0.2, (n, 75)), axis=0)
+        angles[rng.random(angles.shape) < 0.005] = np.nan
+        names = tuple(f"angle_{i:02d}" for i in range(75))
+        table = AngleTable(capture.frames, time_s, names, angles, rng.random((n, 75)) < 0.02)
+        positions = {ch.name: ch.values for ch in capture.markers}
+        cells = {
+            "write_mot (30 columns)": n * 31,
+            "write_trc (33 markers)": n * (2 + 99),
+            "write_angles_csv (75+75)": n * 152,
+        }
+        writers = {
+            "write_mot (30 columns)": lambda: write_mot(
+                out / "t.mot", time_s, names[:30], angles[:, :30]
+            ),
+            "write_trc (33 markers)": lambda: write_trc(
+                out / "t.trc", capture.frames, capture.rate_hz, positions
+            ),
+            "write_angles_csv (75+75)": lambda: write_angles_csv(out / "t_angles.csv", table),
+        }
+        total = 0.0
+        for label, fn in writers.items():
+            t = best_of(args.repeat, fn)
+            total += t
+            print(f"{label:25s} {t:7.3f} s   {cells[label] / t / 1e6:5.1f} M cells/s")
+        print(f"all three writers         {total:7.3f} s")
+        print(f"read + all writers        {t_read + total:7.3f} s   ratio to pandas parse "
+              f"{(t_read + total) / t_pandas:.2f}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
