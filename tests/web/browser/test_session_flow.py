@@ -164,20 +164,26 @@ def test_a_file_with_problems_is_refused_on_the_form_and_nothing_is_queued(
     assert not Session.objects.exists()
 
 
-def test_a_replaced_file_is_processed_again_with_the_progress_bar(
+def test_a_failed_run_shows_its_error_and_runs_again_once_the_file_is_replaced(
     page, live_server, start_worker, contributor, sim_files, submit, artifacts, log_in
 ):
     from ujiweb.labs.models import Lab
 
-    start_worker()
     session = submit(contributor, Lab.objects.get(name="Hand Lab"), code="B03")
+    trial = session.trials.get()
+    # The stored task no longer matches what was uploaded (a damaged copy): the worker must
+    # refuse it with a message, not compute on it.
+    with open(trial.file.file.path, "ab") as f:
+        f.write(b"damaged\n")
+    start_worker()
     base = live_server.url
     log_in(page, base, "alice")
     page.goto(base + reverse("web:session", args=[session.public_id]))
-    page.wait_for_selector("#run .badge.succeeded", timeout=RUN_TIMEOUT_MS)
+    page.wait_for_selector("#run .badge.failed", timeout=RUN_TIMEOUT_MS)
+    assert "does not match the SHA-256" in page.locator("#run-error").inner_text()
+    page.screenshot(path=str(artifacts / "1-failed.png"), full_page=True)
 
-    trial = session.trials.get()
-    page.click("text=Replace a file or re-run")
+    # The replace form is open on a failed run.
     page.select_option("select[name=target]", str(trial.public_id))
     page.set_input_files(
         "#replace-form input[name=file]",
@@ -185,8 +191,12 @@ def test_a_replaced_file_is_processed_again_with_the_progress_bar(
     )
     page.click("#replace-form button[type=submit]")
     page.wait_for_selector("#run .badge.succeeded", timeout=RUN_TIMEOUT_MS)
-    assert session.runs.count() == 2
+    assert [r.status for r in session.runs.order_by("created_at")] == [
+        RunStatus.FAILED,
+        RunStatus.SUCCEEDED,
+    ]
     trial.refresh_from_db()
     assert trial.file.original_name == "grasp_v2.csv"
     assert "grasp_v2.csv" in page.locator("#trials").inner_text()
-    page.screenshot(path=str(artifacts / "replaced.png"), full_page=True)
+    page.screenshot(path=str(artifacts / "2-replaced-and-done.png"), full_page=True)
+    assert page.errors == []
