@@ -17,7 +17,7 @@
       bar.value = s.progress;
       bar.textContent = Math.round(s.progress * 100) + " %";
     }
-    text.textContent = s.message || s.status_label || s.status;
+    text.textContent = s.stage || s.status;
   }
 
   async function poll() {

@@ -1,8 +1,7 @@
-"""The trial page and the two binary responses its script fetches (angles, markers)."""
+"""The trial page and the binary responses its script fetches (angles, markers, repetitions)."""
 
 from __future__ import annotations
 
-from django.conf import settings
 from django.contrib.auth.decorators import login_required
 from django.http import HttpResponse, HttpResponseBadRequest
 from django.shortcuts import render
@@ -14,9 +13,36 @@ from ujiweb.studies import selectors as studies
 from ujiweb.web import angle_meta, encoding, queries
 
 #: The 3D view loads at most this many frames (a 10-min 100 Hz trial: every 20th frame).
-MAX_FRAMES_3D = getattr(settings, "UJIWEB_MAX_FRAMES_3D", 3000)
+MAX_FRAMES_3D = 3000
 #: A result's files never change (a re-run makes a new result), so browsers may keep them.
 IMMUTABLE = "private, max-age=31536000, immutable"
+
+
+def _script_meta(page: queries.TrialPage) -> dict | None:
+    """What static/js/trial.js reads from the page: data URLs, sizes, the angle groups."""
+    if page.result is None:
+        return None
+
+    def url(name: str, result) -> str:
+        return reverse(name, args=[result.public_id])
+
+    return {
+        "anglesUrl": url("web:trial-angles", page.result),
+        "markersUrl": url("web:trial-markers", page.result),
+        "nFrames": page.result.n_frames,
+        "rateHz": page.result.rate_hz,
+        "maxFrames3d": MAX_FRAMES_3D,
+        "groups": angle_meta.groups(),
+        "repetitions": [
+            {
+                "label": f"rep. {row.trial.repetition} (task {row.trial.position + 1})",
+                "repetition": row.trial.repetition,
+                "current": row.trial.pk == page.trial.pk,
+                "normalisedUrl": url("web:trial-normalised", row.result),
+            }
+            for row in page.repetitions
+        ],
+    }
 
 
 @require_GET
@@ -24,31 +50,12 @@ IMMUTABLE = "private, max-age=31536000, immutable"
 def trial_detail(request, trial_id):
     trial = studies.trial_for(request.user, trial_id)
     page = queries.trial_page(request.user, trial)
-    meta = None
-    if page.result is not None:
-        meta = {
-            "anglesUrl": reverse("web:trial-angles", args=[page.result.public_id]),
-            "markersUrl": reverse("web:trial-markers", args=[page.result.public_id]),
-            "nFrames": page.result.n_frames,
-            "rateHz": page.result.rate_hz,
-            "maxFrames3d": MAX_FRAMES_3D,
-            "groups": angle_meta.groups(),
-            "repetitions": [
-                {
-                    "label": f"rep. {row.trial.repetition} (task {row.trial.position + 1})",
-                    "repetition": row.trial.repetition,
-                    "current": row.trial.pk == trial.pk,
-                    "normalisedUrl": reverse("web:trial-normalised", args=[row.result.public_id]),
-                }
-                for row in page.repetitions
-            ],
-        }
     return render(
         request,
         "web/trial.html",
         {
             "page": page,
-            "meta": meta,
+            "meta": _script_meta(page),
             "angle_names": angle_meta.by_name(),
             "default_angle": angle_meta.default_angle(),
         },
