@@ -234,7 +234,7 @@ def test_database_url() -> str:
     return f"postgres://{auth}@{s['HOST'] or '127.0.0.1'}:{s['PORT'] or 5432}/{s['NAME']}"
 
 
-test_database_url.__test__ = False  # a helper, not a test
+test_database_url.__test__ = False  # a function for the fixtures, not a test
 
 
 @pytest.fixture
