@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 __all__ = ["write_angles_csv"]
 
 
-def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 6) -> Path:
+def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 4) -> Path:
     """Write an angle table as CSV.
 
     Parameters

@@ -93,30 +93,69 @@ def iter_table(
     if len(lengths) > 1:
         raise ValueError(f"blocks have different numbers of rows: {sorted(lengths)}")
     n = lengths.pop() if lengths else 0
-    # the last column ends with the line break instead of the separator: its own layout
-    columns = [(m, int(d), sep) for m, (_, d) in zip(mats, blocks, strict=True) if m.shape[1]]
-    if not columns or not n:
+    kept = [(m, int(d)) for m, (_, d) in zip(mats, blocks, strict=True) if m.shape[1]]
+    if not kept or not n:
         return
-    m, d, _ = columns.pop()
-    if m.shape[1] > 1:
-        columns.append((m[:, :-1], d, sep))
-    columns.append((m[:, -1:], d, newline))
-    layouts = [_Layout(m, d, end, nan) for m, d, end in columns]
-    n_words = max(lay.n_words for lay in layouts)
-    spans = np.cumsum([0] + [m.shape[1] for m, _, _ in columns])
+    # Cells of a block are either fields of their own layout, or, for blocks of single
+    # digits (fill flags), one fixed-width piece of text per row. The last column ends
+    # with the line break instead of the separator.
+    layouts: list[_Layout] = []
+    var_mats: list[np.ndarray] = []
+    var_cols: list[int] = []
+    digit_blocks: list[tuple[int, np.ndarray, str]] = []  # (cell column, values, end)
+    n_cells = 0
+    for b, (m, d) in enumerate(kept):
+        last = b == len(kept) - 1
+        if d == 0 and _single_digits(m):
+            digit_blocks.append((n_cells, m, newline if last else sep))
+            n_cells += 1
+            continue
+        parts = [(m[:, :-1], sep), (m[:, -1:], newline)] if last else [(m, sep)]
+        for part, end in parts:
+            if part.shape[1]:
+                layouts.append(_Layout(part, d, end, nan))
+                var_mats.append(part)
+                var_cols += range(n_cells, n_cells + part.shape[1])
+                n_cells += part.shape[1]
+    n_words = max((lay.n_words for lay in layouts), default=2)
+    var_index = np.array(var_cols, np.intp)
     for lo in range(0, n, _ROWS_PER_CHUNK):
         hi = min(lo + _ROWS_PER_CHUNK, n)
-        fields = np.zeros((hi - lo, int(spans[-1]), n_words), np.uint64)
-        lens = np.empty((hi - lo, int(spans[-1])), np.intp)
-        for c, (lay, (m, _, _)) in enumerate(zip(layouts, columns, strict=True)):
+        fields = np.zeros((hi - lo, len(var_cols), n_words), np.uint64)
+        var_lens = np.empty((hi - lo, len(var_cols)), np.intp)
+        col = 0
+        for lay, m in zip(layouts, var_mats, strict=True):
             shape = (hi - lo, m.shape[1])
             words, ln = lay.cells(m[lo:hi])
-            cols = slice(spans[c], spans[c + 1])
+            cols = slice(col, col + m.shape[1])
             # fields narrower than the widest are widened on their leading side
             for i, w in enumerate(words, start=n_words - len(words)):
                 fields[:, cols, i] = w.reshape(shape)
-            lens[:, cols] = ln.reshape(shape)
-        yield _place(fields.reshape(-1, n_words), lens.ravel())
+            var_lens[:, cols] = ln.reshape(shape)
+            col += m.shape[1]
+        lens = np.empty((hi - lo, n_cells), np.intp)
+        lens[:, var_index] = var_lens
+        texts = []
+        for c, m, end in digit_blocks:
+            text = _digit_text(m[lo:hi], sep, end)
+            lens[:, c] = text.shape[1]
+            texts.append((c, text))
+        yield _place(lens, fields, var_index, texts)
+
+
+def _single_digits(m: np.ndarray) -> bool:
+    """True when every value is one of the integers 0..9 (fill flags, say)."""
+    return bool(np.all((m >= 0) & (m <= 9) & (m == np.floor(m)) & ~np.signbit(m)))
+
+
+def _digit_text(m: np.ndarray, sep: str, end: str) -> np.ndarray:
+    """Shape (n, 2k - 1 + len(end)) uint8: the rows ``d,d,...,d<end>`` of single digits."""
+    n, k = m.shape
+    text = np.empty((n, 2 * k - 1 + len(end)), np.uint8)
+    text[:, 0 : 2 * k - 1 : 2] = m.astype(np.uint8) + ord("0")
+    text[:, 1 : 2 * k - 1 : 2] = ord(sep)
+    text[:, 2 * k - 1 :] = np.frombuffer(end.encode("ascii"), np.uint8)
+    return text
 
 
 def write_text(path: str | os.PathLike[str], header: str, rows: Iterator[memoryview]) -> Path:
@@ -185,7 +224,7 @@ class _Layout:
         # rint can be off only where |y - rint(y)| is within an ulp of a half
         self.slack = 0.5 - 4.5e-16 * top * self.scale
         self.d, self.n_int, self.top = decimals, n_int, top
-        self.signed_int: list[np.ndarray] | None = None
+        self.signed_int: list[np.ndarray | None] | None = None
         point = 1 if decimals else 0
         self.tail = point + decimals + len(end)  # bytes after the integer digits
         size = 1 + n_int + self.tail
@@ -226,7 +265,9 @@ class _Layout:
         for k in range(1, n_int + 1):  # negative rows: '-' over the bytes before the digits
             rows = count + np.flatnonzero(n_dig == k)
             table[rows, units - n_int : units - k + 1] = ord("-")
-        self.signed_int = [np.ascontiguousarray(c) for c in table.view(np.uint64).T]
+        self.signed_int = [
+            np.ascontiguousarray(c) if c.any() else None for c in table.view(np.uint64).T
+        ]
         self.signed_len = np.concatenate([n_dig, n_dig + 1]).astype(np.intp) + self.tail
 
     def _grouped_int_tables(self, int_pos: list[int], units: int) -> None:
@@ -267,27 +308,30 @@ class _Layout:
             all_finite = bool(np.isfinite(x.sum()))  # one reduction: NaN/inf (or overflow) show
         # non-finite cells get the digits of the largest value (valid look-ups), and their
         # own text at the end
-        a = np.abs(x) if all_finite else np.fmin(np.abs(x), self.top)
-        y = a * self.scale
+        y = np.abs(x) if all_finite else np.fmin(np.abs(x), self.top)
+        y *= self.scale
         scaled = np.rint(y)
         if self.d:
-            near = np.abs(y - scaled) >= self.slack
+            y -= scaled
+            near = np.abs(y, out=y) >= self.slack
             if near.any():
-                for i in np.flatnonzero(near):  # the rare near-ties: Python's exact rounding
-                    scaled[i] = float(f"{a[i]:.{self.d}f}".replace(".", ""))
+                for i in np.flatnonzero(near & np.isfinite(x)):  # rare near-ties: Python rounds
+                    scaled[i] = float(f"{abs(x[i]):.{self.d}f}".replace(".", ""))
             whole = np.floor(scaled / self.scale)  # exact: see the module notes
             frac = scaled - whole * self.scale
         else:
             whole = frac = scaled
-        words: list[np.ndarray] = [np.full(x.shape, c) for c in self.const]
         neg = np.signbit(x)
         if self.signed_int is not None:  # up to 4 integer digits: one look-up does it all
             idx = whole.astype(np.intp)
             idx += (10**self.n_int) * neg
-            for word, col in zip(words, self.signed_int, strict=True):
-                word |= col.take(idx)
+            words = [
+                col.take(idx) | c if col is not None else np.full(x.shape, c)
+                for col, c in zip(self.signed_int, self.const, strict=True)
+            ]
             lens = self.signed_len.take(idx)
         else:
+            words = [np.full(x.shape, c) for c in self.const]
             self._put_digits(words, self.int_tables, whole)
             n_int = np.ones(x.shape, np.intp)
             for t in self.thresholds:
@@ -309,12 +353,31 @@ class _Layout:
         return words, lens
 
 
-def _place(fields: np.ndarray, lens: np.ndarray) -> memoryview:
-    """Lay right-aligned fields (n_cells, words) end to end; lens (n_cells,) their texts."""
-    width = 8 * fields.shape[1]
-    ends = np.cumsum(lens) + width  # room in front for the first field's leading bytes
-    out = np.zeros(int(ends[-1]) + 1, np.uint8)
-    view = np.ndarray((out.size - width + 1,), dtype=f"V{width}", buffer=out, strides=(1,))
-    # last cell first: each field is written before the fields of the cells in front of it
-    view[ends[::-1] - width] = fields.view(f"V{width}").ravel()[::-1]
+def _place(
+    lens: np.ndarray,
+    fields: np.ndarray,
+    var_index: np.ndarray,
+    texts: list[tuple[int, np.ndarray]],
+) -> memoryview:
+    """Lay the cells of some rows end to end.
+
+    ``lens`` (n, n_cells) are the text lengths of every cell in row order; ``fields``
+    (n, len(var_index), words) the right-aligned fields of the cells at columns
+    ``var_index``; ``texts`` the exact texts (n, width) of the other columns.
+    """
+    width = 8 * fields.shape[-1]
+    ends = np.cumsum(lens.ravel()).reshape(lens.shape) + width  # room for leading bytes
+    out = np.zeros(int(ends[-1, -1]) + 1, np.uint8)
+    if var_index.size:
+        view = np.ndarray((out.size - width + 1,), dtype=f"V{width}", buffer=out, strides=(1,))
+        at = ends if var_index.size == lens.shape[1] else ends[:, var_index]
+        # last cell first: each field is written before the fields of the cells in front
+        # of it, which cover its unused leading bytes
+        view[at.ravel()[::-1] - width] = (
+            fields.reshape(-1, fields.shape[-1]).view(f"V{width}").ravel()[::-1]
+        )
+    for c, text in texts:  # exact texts, written last over the leading bytes that reach them
+        size = text.shape[1]
+        view = np.ndarray((out.size - size + 1,), dtype=f"V{size}", buffer=out, strides=(1,))
+        view[ends[:, c] - size] = text.view(f"V{size}").ravel()
     return out[width:-1].data  # a memoryview: no copy

@@ -12,7 +12,8 @@ Layout::
     0.000000	12.345678	...
 
 ``nColumns`` counts the time column. Values are tab-separated with a fixed number of
-decimals.
+decimals: 6 for the time, 4 for the angles by default (a ten-thousandth of a degree, far
+below what optical motion capture resolves).
 
 Missing angles (NaN) are written as ``NaN``. We checked what OpenSim 4.6 makes of the
 candidates: ``TimeSeriesTable`` (the table API behind the 4.x tools, Moco and scripting)
@@ -46,7 +47,7 @@ def write_mot(
     values: np.ndarray,
     *,
     name: str = "motion",
-    decimals: int = 6,
+    decimals: int = 4,
     nan: str = "NaN",
 ) -> Path:
     """Write an OpenSim motion file, angles in degrees.
@@ -64,7 +65,7 @@ def write_mot(
     name : str
         First line of the file.
     decimals : int
-        Decimals of the angles and of the time.
+        Decimals of the angles (the time has 6).
     nan : str
         Text of a missing value.
 
@@ -93,7 +94,7 @@ def write_mot(
             "",
         ]
     )
-    rows = iter_table([(time, decimals), (values, decimals)], sep="\t", nan=nan)
+    rows = iter_table([(time, 6), (values, decimals)], sep="\t", nan=nan)
     return write_text(out, header, rows)
 
 

@@ -67,3 +67,27 @@ def test_it_refuses_values_it_cannot_write_exactly() -> None:
         format_table([(np.array([1e12]), 6)])
     with pytest.raises(ValueError, match="different numbers of rows"):
         format_table([(np.zeros(2), 1), (np.zeros(3), 1)])
+
+
+@pytest.mark.parametrize("newline", ["\n", "\r\n"])
+def test_it_writes_blocks_of_single_digits_anywhere_in_the_row(newline: str) -> None:
+    rng = np.random.default_rng(7)
+    flags = rng.integers(0, 2, (50, 6)).astype(float)
+    values = rng.normal(0, 30, (50, 3))
+    values[3, 1] = np.nan
+    for blocks in (
+        [(np.arange(50), 0), (values, 4), (flags, 0)],  # flags last
+        [(flags, 0), (values, 2), (flags[:, :1], 0), (values, 1)],  # first and in the middle
+        [(flags, 0)],  # nothing else
+    ):
+        got = format_table(blocks, sep=",", newline=newline)
+        assert got == python_text(blocks, ",", newline)
+
+
+def test_it_keeps_the_sign_of_negative_zero_in_integer_columns() -> None:
+    assert format_table([(np.array([[0.0, -0.0, 1.0]]), 0)]) == b"0,-0,1\n"
+
+
+def test_it_writes_columns_with_only_missing_or_tied_values() -> None:
+    blocks = [(np.array([np.nan, np.nan, 0.5, 2.5]), 0), (np.array([np.nan, 0.125, 0.375, 1.0]), 2)]
+    assert format_table(blocks) == python_text(blocks)
