@@ -126,7 +126,13 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     page.wait_for_selector("#plot-3d[data-frames]")
     page.locator("#frame-slider").fill("50")
     page.wait_for_function(
-        "() => document.getElementById('frame-label').textContent.startsWith('frame ')"
+        "() => document.getElementById('frame-label').textContent.startsWith('frame 51 ')"
+    )
+    # The curves show the 3D view's frame as a line (frame 51 of a 100 Hz trial: 0.5 s).
+    page.wait_for_function(
+        """() => { const s = document.getElementById('plot-curves').layout.shapes;
+                   const c = s[s.length - 1];
+                   return c.visible === true && Math.abs(c.x0 - 0.5) < 1e-6; }"""
     )
     page.screenshot(path=str(artifacts / "6-trial-3d.png"), full_page=True)
     assert page.errors == []
