@@ -263,17 +263,27 @@ def _numbers(
     text: _Text, padded: fastparse.PaddedText, sec: _Section
 ) -> tuple[np.ndarray, np.ndarray]:
     """Frame numbers (n,) int64 and the whole numeric block (n, n_cols) of a section."""
+    # rows padded with commas to a wider section still hold n_cols numbers
+    eol = text.data.find(b"\n", sec.data_start, sec.data_stop)
+    first_row = text.data[sec.data_start : eol if eol >= 0 else sec.data_stop].rstrip(b"\r")
+    padding = first_row.count(b",") + 1 - sec.n_cols
+    padding = padding if padding > 0 and first_row.endswith(b"," * padding) else 0
     try:
-        values = fastparse.parse_rows(padded, sec.data_start, sec.data_stop, sec.n_cols)
+        values = fastparse.parse_rows(padded, sec.data_start, sec.data_stop, sec.n_cols + padding)
+        if padding and not np.isnan(values[:, sec.n_cols :]).all():
+            row = int(np.flatnonzero(~np.isnan(values[:, sec.n_cols :]).all(axis=1))[0])
+            raise fastparse.RowLengthError(row, sec.n_cols + padding, sec.n_cols, False)
+        values = values[:, : sec.n_cols]
     except fastparse.RowLengthError as exc:
         at = _row_pos(text, sec, exc.row)
         if exc.cut:
             raise text.error(
                 at,
                 f"the file is cut short: the last row has {exc.found} cells, expected "
-                f"{exc.expected}",
+                f"{exc.expected - padding}",
             ) from None
-        raise text.error(at, f"expected {exc.expected} cells, found {exc.found}") from None
+        expected = exc.expected - padding
+        raise text.error(at, f"expected {expected} cells, found {exc.found}") from None
     except fastparse.CellError as exc:
         at = _row_pos(text, sec, exc.row)
         raise text.error(

@@ -342,3 +342,11 @@ def test_it_reads_back_what_it_writes(tmp_path: Path, pyomeca: Capture, newline:
     back = again.model_outputs[0]
     assert (back.label, back.units) == ("Daphnee:RShoulderAngles", "deg")
     np.testing.assert_allclose(back.values, np.round(angles, 5), rtol=0, atol=1e-12)
+
+
+def test_it_reads_data_rows_padded_with_commas(tmp_path: Path, pyomeca: Capture) -> None:
+    lines = [
+        ln.replace(b"\r\n", b",,,\r\n") if i >= 5 else ln for i, ln in enumerate(lines_of(PYOMECA))
+    ]
+    again = read_vicon_csv(write(tmp_path, "wide.csv", lines))
+    np.testing.assert_array_equal(all_markers(again), all_markers(pyomeca))
