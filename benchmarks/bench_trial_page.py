@@ -3,7 +3,8 @@
 A simulated 10-minute, 100 Hz session (60,000 frames) is uploaded and processed through the
 application's own services, then served by gunicorn with static files collected and
 compressed as in production (whitenoise). Chromium opens the trial page twice, with an
-empty cache and then with a warm one, and the script prints, without asserting anything:
+empty cache and then with a warm one, in several fresh browser profiles, and the script
+prints, without asserting anything:
 
 - bytes transferred per resource (HTML, plotly.js, scripts, the float32 angle table, the
   3D view's markers) and in all, from the browser's Resource Timing ``transferSize``;
@@ -15,7 +16,7 @@ empty cache and then with a warm one, and the script prints, without asserting a
 Everything runs in a temporary directory (SQLite database, media, collected static files);
 nothing of the developer's database is touched.
 
-Usage: python benchmarks/bench_trial_page.py [--minutes 10] [--rate 100] [--port 8765]
+Usage: python benchmarks/bench_trial_page.py [--minutes 10] [--rate 100] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -192,6 +194,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=100.0)
     parser.add_argument("--port", type=int, default=8765)
+    parser.add_argument("--repeat", type=int, default=5, help="fresh browser profiles")
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="bench-trial-page-") as tmp:
@@ -205,42 +208,62 @@ def main() -> None:
 
         server = start_server(args.port, work / "gunicorn.log")
         try:
-            from playwright.sync_api import sync_playwright
-
-            base = f"http://127.0.0.1:{args.port}"
-            with sync_playwright() as p:
-                browser = p.chromium.launch(
-                    executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
-                )
-                context = browser.new_context(viewport={"width": 1280, "height": 900})
-                page = context.new_page()
-                page.goto(base + "/accounts/login/")
-                page.fill("input[name=username]", USER)
-                page.fill("input[name=password]", PASSWORD)
-                page.click("button[type=submit]")
-                page.wait_for_url(base + "/")
-                # The login page loaded the stylesheet; clear the cache for a cold visit.
-                cdp = context.new_cdp_session(page)
-                cdp.send("Network.clearBrowserCache")
-
-                report("cold cache (first visit)", visit(page, base + trial_path))
-                report("warm cache (second visit)", visit(page, base + trial_path))
-
-                t0 = time.perf_counter()
-                page.locator("#view3d").scroll_into_view_if_needed()
-                page.wait_for_selector("#plot-3d[data-frames]", timeout=120_000)
-                shown = page.get_attribute("#plot-3d", "data-frames")
-                markers = page.evaluate(
-                    "() => performance.getEntriesByType('resource')"
-                    ".filter(r => r.name.includes('markers.bin')).map(r => r.transferSize)"
-                )
-                ms = (time.perf_counter() - t0) * 1e3
-                print(f"\n3D view: {shown} frames loaded, {sum(markers):,} bytes, "
-                      f"drawn {ms:.0f} ms after scrolling to it")  # fmt: skip
-                browser.close()
+            measure_in_browser(f"http://127.0.0.1:{args.port}", trial_path, args.repeat)
         finally:
             server.terminate()
             server.wait(timeout=30)
+
+
+def log_in(context, base: str):
+    page = context.new_page()
+    page.goto(base + "/accounts/login/")
+    page.fill("input[name=username]", USER)
+    page.fill("input[name=password]", PASSWORD)
+    page.click("button[type=submit]")
+    page.wait_for_url(base + "/")
+    # The login page loaded the stylesheet; clear the HTTP cache for a cold visit.
+    context.new_cdp_session(page).send("Network.clearBrowserCache")
+    return page
+
+
+def measure_in_browser(base: str, trial_path: str, repeat: int) -> None:
+    from playwright.sync_api import sync_playwright
+
+    cold, warm = [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        for i in range(repeat):
+            # A new context is a new profile: empty HTTP cache and Cache Storage.
+            context = browser.new_context(viewport={"width": 1280, "height": 900})
+            page = log_in(context, base)
+            first = visit(page, base + trial_path)
+            second = visit(page, base + trial_path)
+            cold.append(first["firstCurve"])
+            warm.append(second["firstCurve"])
+            if i == 0:
+                report("cold cache (first visit)", first)
+                report("warm cache (second visit, same browser)", second)
+                measure_3d(page)
+            context.close()
+        browser.close()
+    print(f"\ntime to first curve over {repeat} fresh browser profiles (ms from navigation "
+          f"start): cold median {statistics.median(cold):.0f} (min {min(cold):.0f}, max "
+          f"{max(cold):.0f}); warm median {statistics.median(warm):.0f} (min {min(warm):.0f}, "
+          f"max {max(warm):.0f})")  # fmt: skip
+
+
+def measure_3d(page) -> None:
+    t0 = time.perf_counter()
+    page.locator("#view3d").scroll_into_view_if_needed()
+    page.wait_for_selector("#plot-3d[data-frames]", timeout=120_000)
+    ms = (time.perf_counter() - t0) * 1e3
+    shown = page.get_attribute("#plot-3d", "data-frames")
+    sizes = page.evaluate(
+        "() => performance.getEntriesByType('resource')"
+        ".filter(r => r.name.includes('markers.bin')).map(r => r.transferSize)"
+    )
+    print(f"\n3D view: {shown} frames loaded, {sum(sizes):,} bytes, "
+          f"drawn {ms:.0f} ms after scrolling to it")  # fmt: skip
 
 
 if __name__ == "__main__":
