@@ -19,7 +19,7 @@ slower but still vectorised or per-cell routes; a cell that is not a number rais
 :class:`CellError` naming its row and column, which the readers turn into a
 :class:`~kinematics.errors.KinematicsInputError` naming the file and the line.
 
-The byte buffer handed to these functions must be readable 16 bytes past ``stop``
+The byte buffer handed to these functions must be readable 32 bytes past ``stop``
 (see :func:`padded_buffer`), because every cell is read through a fixed-width window.
 """
 
@@ -32,7 +32,7 @@ import numpy as np
 
 __all__ = ["PAD", "CellError", "PaddedText", "RowLengthError", "parse_rows"]
 
-PAD = 16  # bytes of readable padding the buffer needs after the text
+PAD = 32  # bytes of readable padding the buffer needs after the text
 
 _NL, _CR, _DOT, _MINUS, _PLUS = 10, 13, 46, 45, 43
 _CHUNK = 1 << 19  # bytes of rows converted at a time (the work arrays stay in cache)
@@ -54,6 +54,7 @@ def _byte_masks() -> np.ndarray:
 _BYTEMASK = _byte_masks()
 _POW10 = 10.0 ** np.arange(23)  # exact in float64 up to 1e22
 _KEEP8 = np.append(_BYTEMASK[:9, 0], _BYTEMASK[8, 0])  # index 9 stands for "longer than 8"
+_KEEP_LO, _KEEP_HI = _BYTEMASK[:, 0].copy(), _BYTEMASK[:, 1].copy()  # words of a 16-byte mask
 _SIGNED_POW10 = np.concatenate([_POW10[:16], -_POW10[:16]])  # 10**k, then -10**k
 
 _NUMBER = re.compile(rb"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*|\s*[+-]?(nan|inf)\s*", re.I)
@@ -98,7 +99,7 @@ class PaddedText:
 
     def windows(self, width: int) -> np.ndarray:
         """Shape (n_bytes,) view whose item i holds bytes i..i+width-1 (width 8 or 16)."""
-        n = self.buf.size - PAD + 1  # a cell may start at the very end (an empty last cell)
+        n = self.buf.size - width + 1  # every window lies in the text and its padding
         return np.ndarray((n,), dtype=f"V{width}", buffer=self.buf, strides=(1,))
 
 
@@ -200,15 +201,15 @@ def _convert(
     buf: np.ndarray, win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
 ) -> np.ndarray:
     """float64 of cells; NaN for empty cells and for cells left to the per-cell route."""
-    if np.count_nonzero(lens > 9) > lens.size // 4:  # mostly long cells: all the 16-byte way
-        mant, k, ok = _digits16(win16, starts, lens)
+    if np.count_nonzero(lens > 8) > lens.size // 4:  # mostly long cells: all the 16-byte way
+        mant, k, ok = _digits16(buf, win8, starts, lens)
         values = mant / _SIGNED_POW10.take(k, mode="clip")
     else:
         mant, k, ok = _digits8(buf, win8, starts, lens)
         values = mant / _SIGNED_POW10.take(k, mode="clip")  # exact / exact: one rounding
         long = np.flatnonzero(~ok & (lens >= 8))
         if long.size:
-            mant, k, ok_long = _digits16(win16, starts[long], lens[long])
+            mant, k, ok_long = _digits16(buf, win8, starts[long], lens[long])
             values[long] = mant / _SIGNED_POW10.take(k, mode="clip")
             ok[long] = ok_long
     if ok.all():
@@ -216,7 +217,7 @@ def _convert(
     values[~ok] = np.nan
     rest = np.flatnonzero(~ok & (lens > 0))
     if rest.size:  # exponents: split each cell at its E and convert both halves
-        values[rest] = _convert_exponents(win8, win16, starts[rest], lens[rest])
+        values[rest] = _convert_exponents(buf, win8, win16, starts[rest], lens[rest])
     return values
 
 
@@ -273,34 +274,46 @@ def _digits8(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.nda
     return mant, (np.uint8(7) - point) + np.uint8(16) * neg, ok
 
 
-def _digits16(win16: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
-    """Cells of up to 15 bytes as ``mant / _SIGNED_POW10[k]``: (mant, k, ok), see _digits8."""
-    win = win16[starts].view(np.uint8).reshape(-1, 16)
-    n = np.minimum(lens, 16)
-    keep = _BYTEMASK.take(n, axis=0)
-    d = win - np.uint8(48)
-    isdig = d < 10
-    digits = (d * isdig).view(np.uint64) & keep
-    n_dig = np.bitwise_count(isdig.view(np.uint64) & keep).sum(axis=1, dtype=np.int64)
-    dots = (win == _DOT).view(np.uint64) & keep
-    n_dot = np.bitwise_count(dots).sum(axis=1, dtype=np.int64)
-    first = win[:, 0]
+def _digits16(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
+    """Cells of up to 15 bytes after their sign, as :func:`_digits8`: (mant, k, ok).
+
+    The same steps on two 64-bit words (bytes 0-7 and 8-15, each its own flat array): the
+    digits in front of the point move one byte up across the pair, then each word is
+    reduced and the two results joined.
+    """
+    first = buf.take(starts)
     neg = first == _MINUS
-    ok = (n_dig + n_dot + (neg | (first == _PLUS)) == lens) & (n_dot <= 1) & (n_dig > 0)
-    ok &= lens <= 15
-    low_has = dots[:, 0] != 0
-    first_dot = np.where(low_has, _first_byte(dots[:, 0]), 8 + _first_byte(dots[:, 1]))
-    point = np.where(n_dot > 0, first_dot, n)
-    head = _BYTEMASK.take(point, axis=0)
-    whole = _swar8(digits[:, 0]) * _T1E8 + _swar8(digits[:, 1])
-    front = _swar8(digits[:, 0] & head[:, 0]) * _T1E8 + _swar8(digits[:, 1] & head[:, 1])
-    # the digits in front of the point weigh ten times too much in `whole`: take it back
-    mant = (whole - front + front // _T10).astype(np.float64)
-    return mant, (15 - point) + 16 * neg, ok
+    signed = neg | (first == _PLUS)
+    at = starts + signed
+    n = np.minimum(lens - signed, 16).astype(np.uint8)
+    words = []
+    for half, keep in ((win8[at], _KEEP_LO.take(n)), (win8[at + 8], _KEEP_HI.take(n))):
+        b = half.view(np.uint8).reshape(-1, 8)
+        d = b - np.uint8(48)
+        isdig = d < 10
+        words.append(
+            (
+                (d * isdig).view(np.uint64)[:, 0] & keep,
+                isdig.view(np.uint64)[:, 0] & keep,
+                (b == _DOT).view(np.uint64)[:, 0] & keep,
+            )
+        )
+    (lo, lo_dig, lo_dot), (hi, hi_dig, hi_dot) = words
+    n_dig = np.bitwise_count(lo_dig) + np.bitwise_count(hi_dig)
+    n_dot = np.bitwise_count(lo_dot) + np.bitwise_count(hi_dot)
+    ok = (n_dig + n_dot == n) & (n_dot <= 1) & (n_dig > 0) & (n <= 15)
+    first_dot = np.where(lo_dot != 0, _first_byte(lo_dot), np.uint8(8) + _first_byte(hi_dot))
+    point = np.minimum(first_dot, n)  # without a point: one after the last byte
+    below_lo, below_hi = _KEEP_LO.take(point), _KEEP_HI.take(point)
+    carry = (lo >> _U(56)) * (point >= 8)  # byte 7 moves into byte 8
+    lo = ((lo & below_lo) << _S8) | (lo & ~below_lo)
+    hi = ((hi & below_hi) << _S8) | carry | (hi & ~below_hi)
+    mant = (_swar8(lo) * _T1E8 + _swar8(hi)).astype(np.float64)
+    return mant, (np.uint8(15) - point) + np.uint8(16) * neg, ok
 
 
 def _convert_exponents(
-    win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
+    buf: np.ndarray, win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
 ) -> np.ndarray:
     """Cells holding ``mantissa E exponent``; NaN for cells that do not."""
     width = int(min(lens.max(), 16))
@@ -314,8 +327,8 @@ def _convert_exponents(
         return out
     m_start, m_len = starts[sel], e_at[sel]
     x_start, x_len = m_start + m_len + 1, lens[sel] - m_len - 1
-    mant, m_scale, m_ok = _digits_any(win8, win16, m_start, m_len)
-    xm, x_scale, x_ok = _digits_any(win8, win16, x_start, x_len)
+    mant, m_scale, m_ok = _digits_any(buf, win8, m_start, m_len)
+    xm, x_scale, x_ok = _digits_any(buf, win8, x_start, x_len)
     cols = np.arange(width)
     point_after_e = ((win[sel] == _DOT) & (cols > m_len[:, None]) & (cols < lens[sel, None])).any(1)
     x_value = _scale(xm, x_scale)
@@ -328,8 +341,8 @@ def _convert_exponents(
     return out
 
 
-def _digits_any(win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
+def _digits_any(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
     """Cells of up to 15 bytes as ``mant * 10**scale`` (mant signed): (mant, scale, ok)."""
-    mant, k, ok = _digits16(win16, starts, lens)
+    mant, k, ok = _digits16(buf, win8, starts, lens)
     k = np.minimum(k, 31).astype(np.int64)
     return np.where(k >= 16, -mant, mant), -(k % 16), ok
