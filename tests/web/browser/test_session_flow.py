@@ -148,6 +148,13 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
         assert sum(n.endswith(suffix) for n in names) == 2, (suffix, names)
     assert any(n.endswith(".osim") for n in names), names
 
+    # The trial page kept its data in Cache Storage; logging out empties it.
+    cached = "async () => (await caches.keys()).filter((k) => k.startsWith('uji-')).length"
+    assert page.evaluate(cached) == 1
+    page.click("#logout-form button")
+    page.wait_for_url(re.compile(r"/accounts/login/"))
+    assert page.evaluate(cached) == 0
+
 
 def test_a_file_with_problems_is_refused_on_the_form_and_nothing_is_queued(
     page, live_server, contributor, sim_files, artifacts, log_in, transactional_db
