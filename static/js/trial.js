@@ -2,9 +2,11 @@
  *
  * The page carries a small JSON (#trial-meta): the angle dictionary's groups and labels,
  * the URLs of the binary data and the repetitions of the same task. The angle table comes
- * in one float32 response, at full resolution: one row per curve, handed to Plotly's WebGL
- * scatter as a typed-array view (no copy, no parsing).
- * The marker positions for the 3D view are fetched only when the view comes into sight.
+ * in one float32 response at full resolution (one row per curve, read as typed-array views,
+ * no parsing); its download starts in the page head (static/js/ujib.js). The curves are
+ * SVG lines of one figure, so the page needs no WebGL context for them: browsers keep
+ * only a few alive, and the 3D view needs one. The repetitions (resampled by the server)
+ * and the marker positions for the 3D view are fetched when their section comes near.
  */
 "use strict";
 
