@@ -1,9 +1,10 @@
 """What each page shows, composed from the apps' selectors (every read goes through them).
 
 Nothing here decides access: each function starts from objects a selector already returned
-for the user, or calls a selector that checks. The two exceptions to "selectors only" are
-marked: the dashboard's latest-run columns and the session's QC report, which the selectors
-do not provide yet.
+for the user, or calls a selector that checks. Where a read goes beyond the selectors (the
+dashboard's newest-run and first-trial columns, the session's QC report) it refines a
+queryset or an object a selector returned, and a comment says so: those belong in the
+selectors.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from ujiweb.labs import selectors as labs
 from ujiweb.labs.models import Lab
 from ujiweb.labs.policy import Action
 from ujiweb.processing import selectors as processing
-from ujiweb.processing.models import AngleSummary, ProcessingRun, TrialResult
+from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
 from ujiweb.studies import selectors as studies
 from ujiweb.studies.models import Session, Subject, Trial
 from ujiweb.web import encoding, skeleton
@@ -59,6 +60,7 @@ def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
             run_status=_latest_run("status"),
             run_progress=_latest_run("progress"),
             run_stage=_latest_run("stage"),
+            # Not in the selectors yet either: the trial a "Curves" link opens.
             first_trial=Subquery(
                 Trial.objects.filter(session=OuterRef("pk"))
                 .order_by("position")
@@ -134,7 +136,7 @@ def _report(run: ProcessingRun | None) -> dict | None:
 def session_page(user, session: Session) -> SessionPage:
     runs = list(processing.runs_of(user, session).select_related("report", "model_file"))
     run = runs[0] if runs else None
-    shown = next((r for r in runs if r.status == "succeeded"), None)
+    shown = next((r for r in runs if r.status == RunStatus.SUCCEEDED), None)
     results: dict[int, TrialResult] = {}
     if shown is not None:
         results = {r.trial_id: r for r in processing.trial_results_of(user, shown)}
