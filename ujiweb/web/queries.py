@@ -2,14 +2,12 @@
 
 Nothing here decides access: each function starts from objects a selector already returned
 for the user, or calls a selector that checks. Where a read goes beyond the selectors (the
-dashboard's newest-run and first-trial columns, the session's QC report) it refines a
-queryset or an object a selector returned, and a comment says so: those belong in the
-selectors.
+dashboard's first-trial column) it refines a queryset a selector returned, and a comment
+says so: that belongs in the selectors.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 from django.db.models import OuterRef, Subquery
@@ -44,23 +42,14 @@ class LabOverview:
         return sum(len(s.sessions) for s in self.subjects)
 
 
-def _latest_run(column: str) -> Subquery:
-    # Not in the selectors yet: the newest run's columns next to each session, in one query.
-    newest = ProcessingRun.objects.filter(session=OuterRef("pk")).order_by("-created_at")
-    return Subquery(newest.values(column)[:1])
-
-
 def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
     """The user's labs (or ``lab``), each with its subjects and their sessions' run status."""
     lab_list = [lab] if lab is not None else list(labs.labs_for(user))
     contribute = {lb.pk for lb in labs.labs_for(user, Action.CONTRIBUTE)}
     sessions = (
-        studies.sessions_for(user, lab=lab)
+        processing.with_latest_run(studies.sessions_for(user, lab=lab))
         .annotate(
-            run_status=_latest_run("status"),
-            run_progress=_latest_run("progress"),
-            run_stage=_latest_run("stage"),
-            # Not in the selectors yet either: the trial a "Curves" link opens.
+            # Not in the selectors yet: the trial a "Curves" link opens, in the same query.
             first_trial=Subquery(
                 Trial.objects.filter(session=OuterRef("pk"))
                 .order_by("position")
@@ -125,14 +114,6 @@ class SessionPage:
         return self.run is not None and self.run.is_active
 
 
-def _report(run: ProcessingRun | None) -> dict | None:
-    # The QC report is a stored JSON file of the run; no selector reads it yet.
-    if run is None or run.report is None:
-        return None
-    with run.report.file.open("rb") as f:
-        return json.load(f)
-
-
 def session_page(user, session: Session) -> SessionPage:
     runs = list(processing.runs_of(user, session).select_related("report", "model_file"))
     run = runs[0] if runs else None
@@ -146,7 +127,7 @@ def session_page(user, session: Session) -> SessionPage:
         trials=trials,
         run=run,
         shown_run=shown,
-        report=_report(shown),
+        report=processing.run_report(user, shown) if shown is not None else None,
         can_contribute=session.subject.lab in labs.labs_for(user, Action.CONTRIBUTE),
         earlier_runs=runs[1:],
     )
