@@ -21,8 +21,23 @@ from pathlib import Path
 from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
 from kinematics.io._common import PathLike, read_head, source_name
+from kinematics.io.angles_csv import write_angles_csv
+from kinematics.io.c3d import read_c3d
+from kinematics.io.mot import read_mot, write_mot
+from kinematics.io.trc import read_trc, write_trc
+from kinematics.io.vicon_csv import read_vicon_csv, write_vicon_csv
 
-__all__ = ["read_capture"]
+__all__ = [
+    "read_c3d",
+    "read_capture",
+    "read_mot",
+    "read_trc",
+    "read_vicon_csv",
+    "write_angles_csv",
+    "write_mot",
+    "write_trc",
+    "write_vicon_csv",
+]
 
 _C3D_SIGNATURE = 0x50  # the second byte of every C3D file
 
@@ -55,10 +70,6 @@ def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
     KinematicsInputError
         A file of none of these formats, or any problem the reader finds.
     """
-    from kinematics.io.c3d import read_c3d
-    from kinematics.io.trc import read_trc
-    from kinematics.io.vicon_csv import read_vicon_csv
-
     source = source_name(path, name)
     readers = {".csv": read_vicon_csv, ".c3d": read_c3d, ".trc": read_trc}
     reader = readers.get(Path(source).suffix.lower()) or readers.get(Path(path).suffix.lower())
