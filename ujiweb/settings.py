@@ -121,9 +121,13 @@ INSTALLED_APPS = [
     "django.contrib.staticfiles",
     "rest_framework",
     "drf_spectacular",
+    "drf_spectacular_sidecar",
     "ujiweb.labs",
+    "ujiweb.sharing",
     "ujiweb.studies",
     "ujiweb.processing",
+    "ujiweb.audit",
+    "ujiweb.api",
 ]
 # The pages app; guarded only while it is being written alongside this one.
 if importlib.util.find_spec("ujiweb.web") is not None:

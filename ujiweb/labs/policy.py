@@ -1,17 +1,34 @@
 """The one place that decides whether a user may do something to an object.
 
-Every selector and service scopes its querysets or checks its object through this module, so
-the rules live here and nowhere else. Today the rule is lab membership: a user sees what the
-labs they belong to own, contributes to labs where they are contributor or manager, and
-manages labs where they are manager. Sharing between labs (visibility, embargo) extends
-:func:`scope` and :func:`allows`; callers do not change.
+Every selector, service, page and API endpoint scopes its querysets or checks its object
+through this module, so the rules live here and nowhere else.
+
+The rules
+---------
+*Writes* follow lab roles only. A viewer of a lab reads its data; a contributor also uploads,
+reprocesses and replaces files; a manager also shares (changes a session's visibility),
+deletes subjects and sessions, and manages the members. No sharing grants any write.
+
+*Reads* follow lab membership and sharing. A user reads everything of the labs they belong to
+(any role), and a session of another lab (with its subject, trials, runs, results and files)
+when the session is
+
+- ``public``: the user is signed in;
+- ``labs``: one of the user's labs is among the labs it is shared with;
+- ``consortium``: one of the user's labs belongs to its consortium;
+- under an embargo whose date has come (today, in the server's time zone, is on or after
+  ``embargo_until``): as ``release_to`` says, the consortium or the public.
+
+Labs and memberships are read by their members only.
 
 Each model names the path from itself to its owning lab in a ``LAB_LOOKUP`` class attribute
-(``""`` for :class:`~ujiweb.labs.models.Lab` itself, ``"subject__lab"`` for a session...), so
-this module needs no import of the other apps.
+(``""`` for :class:`~ujiweb.labs.models.Lab` itself, ``"subject__lab"`` for a session...) and,
+when it lives under a session, the path to that session in ``SESSION_LOOKUP`` (``""`` for the
+session itself, ``"sessions"`` for a subject, which is read when one of its sessions is), so
+this module imports no other app's models. The session model is found by following the path.
 
-An object of a lab the user cannot see is reported as missing (404), never as forbidden: its
-existence is itself data. An object the user sees but may not change is forbidden (403).
+An object the user cannot read is reported as missing (404), never as forbidden: its
+existence is itself data. An object the user reads but may not change is forbidden (403).
 """
 
 from __future__ import annotations
@@ -19,24 +36,30 @@ from __future__ import annotations
 import enum
 from typing import TypeVar
 
-from django.core.exceptions import PermissionDenied, ValidationError
+from django.core.exceptions import FieldDoesNotExist, PermissionDenied, ValidationError
 from django.db import models
 from django.http import Http404
+from django.utils import timezone
 
 from ujiweb.labs.models import Lab, Membership, Role
+from ujiweb.sharing.models import Consortium, Release, Visibility
 
 M = TypeVar("M", bound=models.Model)
 
 
 class Action(enum.StrEnum):
-    VIEW = "view"  # read pages, download files
+    VIEW = "view"  # read pages, download files, export results
     CONTRIBUTE = "contribute"  # upload sessions, add subjects, reprocess, replace files
-    MANAGE = "manage"  # manage members, delete data
+    SHARE = "share"  # change a session's visibility and embargo
+    DELETE = "delete"  # delete subjects and sessions, their files and results
+    MANAGE = "manage"  # manage members
 
 
 ROLES_ALLOWED: dict[Action, tuple[str, ...]] = {
     Action.VIEW: (Role.VIEWER, Role.CONTRIBUTOR, Role.MANAGER),
     Action.CONTRIBUTE: (Role.CONTRIBUTOR, Role.MANAGER),
+    Action.SHARE: (Role.MANAGER,),
+    Action.DELETE: (Role.MANAGER,),
     Action.MANAGE: (Role.MANAGER,),
 }
 
@@ -50,23 +73,89 @@ def _lab_lookup(model: type[models.Model]) -> str:
         ) from None
 
 
+def _signed_in(user) -> bool:
+    return user is not None and user.is_authenticated and user.is_active
+
+
 def lab_ids(user, action: Action = Action.VIEW) -> models.QuerySet:
-    """Ids of the labs where ``user`` may do ``action``, as a subquery."""
-    if user is None or not user.is_authenticated or not user.is_active:
+    """Ids of the labs where ``user`` may do ``action`` by their role, as a subquery."""
+    if not _signed_in(user):
         return Membership.objects.none().values("lab_id")
     return Membership.objects.filter(user=user, role__in=ROLES_ALLOWED[action]).values("lab_id")
 
 
 def labs(user, action: Action = Action.VIEW) -> models.QuerySet[Lab]:
-    """The labs where ``user`` may do ``action``."""
+    """The labs where ``user`` may do ``action`` (for VIEW: the labs they belong to)."""
     return Lab.objects.filter(pk__in=lab_ids(user, action))
+
+
+def shared_session_ids(user, session_model: type[models.Model]) -> models.QuerySet:
+    """Ids of the sessions ``user`` reads through sharing, as a subquery.
+
+    Sessions of the user's own labs may be among them; callers OR this with membership.
+    """
+    if not _signed_in(user):
+        return session_model._default_manager.none().values("pk")
+    mine = lab_ids(user, Action.VIEW)
+    my_consortia = Consortium.labs.through.objects.filter(lab_id__in=mine).values("consortium_id")
+    shared_with_mine = session_model.shared_with.through.objects.filter(  # type: ignore[attr-defined]
+        lab_id__in=mine
+    ).values("session_id")
+    released = models.Q(embargo_until__lte=timezone.localdate())
+    readable = (
+        models.Q(visibility=Visibility.PUBLIC)
+        | models.Q(visibility=Visibility.LABS, pk__in=shared_with_mine)
+        | models.Q(visibility=Visibility.CONSORTIUM, consortium__in=my_consortia)
+        | (released & models.Q(release_to=Release.PUBLIC))
+        | (released & models.Q(release_to=Release.CONSORTIUM, consortium__in=my_consortia))
+    )
+    return session_model._default_manager.filter(readable).values("pk")
+
+
+def _session_path(model: type[models.Model]) -> tuple[str, type[models.Model], bool] | None:
+    """``(path, session model, many-valued?)`` from ``model`` to its session, or None."""
+    path = getattr(model, "SESSION_LOOKUP", None)
+    if path is None:
+        return None
+    current, many = model, False
+    for part in path.split("__") if path else ():
+        try:
+            field = current._meta.get_field(part)
+        except FieldDoesNotExist:
+            raise TypeError(f"{model.__name__}.SESSION_LOOKUP: no field {part!r}") from None
+        many = many or field.one_to_many or field.many_to_many
+        current = field.related_model
+    return path, current, many
+
+
+def _shared_q(user, model: type[models.Model]) -> models.Q | None:
+    """The condition "readable through a shared session" on ``model``, or None."""
+    found = _session_path(model)
+    if found is None:
+        return None
+    path, session_model, many = found
+    sessions = shared_session_ids(user, session_model)
+    if not path:
+        return models.Q(pk__in=sessions)
+    if many:
+        # A subject has many sessions: one readable session is enough, and a join would
+        # repeat the subject once per session.
+        return models.Q(
+            pk__in=model._default_manager.filter(**{f"{path}__in": sessions}).values("pk")
+        )
+    return models.Q(**{f"{path}__in": sessions})
 
 
 def scope(user, action: Action, queryset: models.QuerySet[M]) -> models.QuerySet[M]:
     """``queryset`` narrowed to the objects ``user`` may do ``action`` to."""
     lookup = _lab_lookup(queryset.model)
     field = f"{lookup}__in" if lookup else "pk__in"
-    return queryset.filter(**{field: lab_ids(user, action)})
+    own = models.Q(**{field: lab_ids(user, action)})
+    if action is Action.VIEW:
+        shared = _shared_q(user, queryset.model)
+        if shared is not None:
+            return queryset.filter(own | shared)
+    return queryset.filter(own)
 
 
 def allows(user, action: Action, obj: models.Model) -> bool:
@@ -78,16 +167,21 @@ def allows(user, action: Action, obj: models.Model) -> bool:
 
 def role_in(user, lab: Lab) -> str | None:
     """The user's role in ``lab``, or None when not a member."""
-    if user is None or not user.is_authenticated:
+    if not _signed_in(user):
         return None
     return Membership.objects.filter(user=user, lab=lab).values_list("role", flat=True).first()
+
+
+def may_create_lab(user) -> bool:
+    """Labs are created by administrators (staff); their managers run them from there on."""
+    return _signed_in(user) and user.is_staff
 
 
 def get_or_404(user, action: Action, queryset: models.QuerySet[M], **lookup) -> M:
     """The one object of ``queryset`` matching ``lookup`` that ``user`` may ``action``.
 
-    Raises Http404 when it does not exist or belongs to a lab the user cannot see, and
-    PermissionDenied when the user sees it but may not do ``action`` to it.
+    Raises Http404 when it does not exist or the user may not read it, and PermissionDenied
+    when the user reads it but may not do ``action`` to it.
     """
     try:
         obj = scope(user, Action.VIEW, queryset).get(**lookup)
@@ -104,5 +198,18 @@ def require(user, action: Action, obj: models.Model) -> None:
     if allows(user, action, obj):
         return
     if action is not Action.VIEW and allows(user, Action.VIEW, obj):
-        raise PermissionDenied(f"Your role in this lab does not allow you to {action} here.")
+        raise PermissionDenied(_refusal(action))
     raise Http404(f"No {type(obj)._meta.verbose_name} matches the given query.")
+
+
+_REFUSALS = {
+    Action.CONTRIBUTE: "uploading, reprocessing and changing files need the contributor or "
+    "manager role in the lab that owns this data",
+    Action.SHARE: "changing who sees this session needs the manager role in the lab that owns it",
+    Action.DELETE: "deleting needs the manager role in the lab that owns this data",
+    Action.MANAGE: "managing this lab needs the manager role in it",
+}
+
+
+def _refusal(action: Action) -> str:
+    return f"Your role does not allow this: {_REFUSALS.get(action, str(action))}."

@@ -27,6 +27,7 @@ ACTIVE_STATUSES = (RunStatus.QUEUED, RunStatus.RUNNING)
 
 class ProcessingRun(models.Model):
     LAB_LOOKUP = "session__subject__lab"
+    SESSION_LOOKUP = "session"
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     session = models.ForeignKey(Session, on_delete=models.CASCADE, related_name="runs")
@@ -93,6 +94,7 @@ class TrialResult(models.Model):
     """The outputs of one trial in one run."""
 
     LAB_LOOKUP = "run__session__subject__lab"
+    SESSION_LOOKUP = "run__session"
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     run = models.ForeignKey(ProcessingRun, on_delete=models.CASCADE, related_name="trial_results")
@@ -130,6 +132,7 @@ class AngleSummary(models.Model):
     """
 
     LAB_LOOKUP = "trial_result__run__session__subject__lab"
+    SESSION_LOOKUP = "trial_result__run__session"
 
     trial_result = models.ForeignKey(
         TrialResult, on_delete=models.CASCADE, related_name="summaries"

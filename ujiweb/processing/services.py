@@ -352,6 +352,7 @@ def record_success(
                 return None
             return StoredFile.objects.create(
                 lab=lab,
+                session=run.session,
                 kind=f.kind,
                 file=f.storage_name,
                 original_name=f.original_name,

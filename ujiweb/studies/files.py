@@ -104,6 +104,7 @@ def store_path(
     parse_summary: dict | None = None,
     sha256: str | None = None,
     own_folder: bool = False,
+    session=None,
 ) -> StoredFile:
     """Copy a local file to the storage backend under ``labs/<lab>/<folder>/`` and record it.
 
@@ -123,6 +124,7 @@ def store_path(
     return StoredFile.objects.create(
         public_id=public_id,
         lab=lab,
+        session=session,
         kind=FileKind(kind),
         file=saved,
         original_name=name,

@@ -4,6 +4,11 @@ A subject is pseudonymous: a code unique within its lab, never a name. A session
 two static references (Ref1, Ref2) and the processing options its runs start from; a trial
 is one task capture of the session. Every uploaded or computed file is a :class:`StoredFile`,
 kept byte for byte in the storage backend with its size and SHA-256.
+
+Besides ``LAB_LOOKUP`` (the path to the owning lab), each model that lives under a session
+names the path to it in ``SESSION_LOOKUP``: the access policy lets a user read an object of
+another lab when the session it belongs to is shared with them (see
+:mod:`ujiweb.sharing.models`).
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from django.db import models
 
 from kinematics.pipeline import ProcessOptions
 from ujiweb.labs.models import Lab
+from ujiweb.sharing.models import Consortium, Release, Visibility
 
 
 class Sex(models.TextChoices):
@@ -96,9 +102,16 @@ class StoredFile(models.Model):
     """One file in the storage backend, exactly as received or as computed."""
 
     LAB_LOOKUP = "lab"
+    SESSION_LOOKUP = "session"
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     lab = models.ForeignKey(Lab, on_delete=models.PROTECT, related_name="files")
+    # The session the file was uploaded to or computed for: what sharing and deletion follow.
+    # Every upload and result has one; SET_NULL only so that a session's rows can be deleted
+    # before its files (the deletion service removes both).
+    session = models.ForeignKey(
+        "Session", null=True, blank=True, on_delete=models.SET_NULL, related_name="files"
+    )
     kind = models.CharField(max_length=16, choices=FileKind.choices)
     file = models.FileField(max_length=500)
     original_name = models.CharField(max_length=255)
@@ -126,9 +139,13 @@ class StoredFile(models.Model):
 
 
 class Subject(models.Model):
-    """A pseudonymous participant of one lab (the seed paper's Table 1 fields)."""
+    """A pseudonymous participant of one lab (the seed paper's Table 1 fields).
+
+    Another lab's user reads a subject when they may read one of its sessions.
+    """
 
     LAB_LOOKUP = "lab"
+    SESSION_LOOKUP = "sessions"
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     lab = models.ForeignKey(Lab, on_delete=models.CASCADE, related_name="subjects")
@@ -182,6 +199,7 @@ class Session(models.Model):
     """One subject on one day: Ref1, Ref2 and the task trials, with processing options."""
 
     LAB_LOOKUP = "subject__lab"
+    SESSION_LOOKUP = ""
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     subject = models.ForeignKey(Subject, on_delete=models.CASCADE, related_name="sessions")
@@ -196,6 +214,18 @@ class Session(models.Model):
     ref1 = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
     ref2 = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
     notes = models.TextField(blank=True)
+    # Sharing (ujiweb.sharing.models explains the rules; ujiweb.labs.policy applies them).
+    visibility = models.CharField(
+        max_length=16, choices=Visibility.choices, default=Visibility.PRIVATE
+    )
+    shared_with = models.ManyToManyField(Lab, blank=True, related_name="shared_sessions")
+    consortium = models.ForeignKey(
+        Consortium, null=True, blank=True, on_delete=models.PROTECT, related_name="sessions"
+    )
+    embargo_until = models.DateField(
+        null=True, blank=True, help_text="From this date on the session is read as release_to."
+    )
+    release_to = models.CharField(max_length=16, choices=Release.choices, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(
         settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL, related_name="+"
@@ -203,10 +233,31 @@ class Session(models.Model):
 
     class Meta:
         ordering = ["-date", "-created_at"]
+        indexes = [models.Index(fields=["visibility"]), models.Index(fields=["embargo_until"])]
         constraints = [
             models.CheckConstraint(
                 condition=models.Q(lowpass_hz__isnull=True) | models.Q(lowpass_hz__gt=0),
                 name="session_lowpass_positive",
+            ),
+            models.CheckConstraint(
+                condition=models.Q(visibility__in=Visibility.values),
+                name="session_visibility_valid",
+            ),
+            # An embargo names what the session becomes, and only an embargo does.
+            models.CheckConstraint(
+                condition=(
+                    models.Q(embargo_until__isnull=True, release_to="")
+                    | models.Q(embargo_until__isnull=False, release_to__in=Release.values)
+                ),
+                name="session_embargo_has_release",
+            ),
+            models.CheckConstraint(
+                condition=models.Q(consortium__isnull=False)
+                | ~(
+                    models.Q(visibility=Visibility.CONSORTIUM)
+                    | models.Q(release_to=Release.CONSORTIUM)
+                ),
+                name="session_consortium_named",
             ),
         ]
 
@@ -232,6 +283,7 @@ class Trial(models.Model):
     """One task capture of a session."""
 
     LAB_LOOKUP = "session__subject__lab"
+    SESSION_LOOKUP = "session"
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     session = models.ForeignKey(Session, on_delete=models.CASCADE, related_name="trials")

@@ -441,6 +441,10 @@ def submit_session(
                     ref2=stored["ref2"],
                     created_by=user,
                 )
+                # The files were stored before their session existed.
+                StoredFile.objects.filter(pk__in=[f.pk for f in stored.values()]).update(
+                    session=session
+                )
                 for i, t in enumerate(trials):
                     Trial.objects.create(
                         session=session,
@@ -459,11 +463,14 @@ def submit_session(
     return session
 
 
-def _store_upload(checked: _Checked, key: str, *, lab: Lab, user, saved: list[str]) -> StoredFile:
+def _store_upload(
+    checked: _Checked, key: str, *, lab: Lab, user, saved: list[str], session=None
+) -> StoredFile:
     staged = checked.staged[key]
     stored = files.store_path(
         staged.path,
         lab=lab,
+        session=session,
         kind=FileKind.UPLOAD,
         name=staged.name,
         folder="uploads",
@@ -518,7 +525,9 @@ def replace_file(
         saved: list[str] = []
         try:
             with transaction.atomic():
-                stored = _store_upload(checked, key, lab=session.lab, user=user, saved=saved)
+                stored = _store_upload(
+                    checked, key, lab=session.lab, user=user, saved=saved, session=session
+                )
                 if isinstance(target, Trial):
                     target.file = stored
                     target.save(update_fields=["file"])
