@@ -6,7 +6,9 @@ array operations instead. For a column written with ``d`` decimals:
 
 1. ``N = rint(|x| * 10**d)`` holds the digits. The product rounds once, so ``rint`` can only
    disagree with the exact decimal rounding Python does when the product lies within an ulp
-   of a half; those rare cells are rounded by Python.
+   of a half. Those cells (rare for measured values, but all of them when values read with
+   ``d + 1`` decimals are written with ``d``) are rounded from the exact product, the float
+   product plus its error term (Dekker's two-product).
 2. Every cell has a fixed-width field (16 or 32 bytes) in which its text is right-aligned:
    ``[sign][integer digits][.][decimals][separator]``. The integer part and the decimals
    are cut into groups of four digits, and each group's bytes come from a table of the
@@ -141,6 +143,32 @@ def iter_table(
             lens[:, c] = text.shape[1]
             texts.append((c, text))
         yield _place(lens, fields, var_index, texts)
+
+
+def _round_exactly(a: np.ndarray, scale: float) -> np.ndarray:
+    """``a * scale`` rounded to an integer as the exact product would be, ties to even.
+
+    For the cells whose float product lies within an ulp of a half. The product's rounding
+    error ``e`` comes exactly from Dekker's two-product (Veltkamp splits of both factors),
+    so ``a * scale == p + e`` exactly and the side of the half it lies on is the sign of
+    ``(p - h) + e``: ``p - h`` is exact (Sterbenz) and a rounded sum keeps the sign of the
+    exact one.
+    """
+    p = a * scale
+    a_hi, a_lo = _split(a)
+    s_hi, s_lo = _split(np.float64(scale))
+    e = ((a_hi * s_hi - p) + a_hi * s_lo + a_lo * s_hi) + a_lo * s_lo
+    low = np.floor(p)  # p is within an ulp of low + 0.5
+    side = (p - (low + 0.5)) + e
+    even_up = np.fmod(low, 2.0) == 1.0  # a tie goes to the even neighbour
+    return low + ((side > 0) | ((side == 0) & even_up))
+
+
+def _split(v: np.ndarray | np.float64) -> tuple[np.ndarray, np.ndarray]:
+    """Veltkamp split: ``v == hi + lo`` with 26-bit halves whose products are exact."""
+    t = v * 134217729.0  # 2**27 + 1
+    hi = t - (t - v)
+    return hi, v - hi
 
 
 def _single_digits(m: np.ndarray) -> bool:
@@ -315,8 +343,8 @@ class _Layout:
             y -= scaled
             near = np.abs(y, out=y) >= self.slack
             if near.any():
-                for i in np.flatnonzero(near & np.isfinite(x)):  # rare near-ties: Python rounds
-                    scaled[i] = float(f"{abs(x[i]):.{self.d}f}".replace(".", ""))
+                cells = np.flatnonzero(near & np.isfinite(x))
+                scaled[cells] = _round_exactly(np.abs(x[cells]), self.scale)
             whole = np.floor(scaled / self.scale)  # exact: see the module notes
             frac = scaled - whole * self.scale
         else:

@@ -91,3 +91,13 @@ def test_it_keeps_the_sign_of_negative_zero_in_integer_columns() -> None:
 def test_it_writes_columns_with_only_missing_or_tied_values() -> None:
     blocks = [(np.array([np.nan, np.nan, 0.5, 2.5]), 0), (np.array([np.nan, 0.125, 0.375, 1.0]), 2)]
     assert format_table(blocks) == python_text(blocks)
+
+
+@pytest.mark.parametrize("decimals", [0, 2, 4, 5])
+def test_it_rounds_values_of_one_more_decimal_as_python_does(decimals: int) -> None:
+    # 465.56845 written with 4 decimals: every product lies next to a half, and only the
+    # exact binary value of the double tells which way it rounds
+    rng = np.random.default_rng(decimals)
+    values = np.round(rng.normal(0, 1000, (3000, 3)), decimals + 1)
+    blocks = [(values, decimals)]
+    assert format_table(blocks) == python_text(blocks)
