@@ -156,7 +156,7 @@ def _round_exactly(a: np.ndarray, scale: float) -> np.ndarray:
     """
     p = a * scale
     a_hi, a_lo = _split(a)
-    s_hi, s_lo = _split(np.float64(scale))
+    s_hi, s_lo = _split(np.array(scale))
     e = ((a_hi * s_hi - p) + a_hi * s_lo + a_lo * s_hi) + a_lo * s_lo
     low = np.floor(p)  # p is within an ulp of low + 0.5
     side = (p - (low + 0.5)) + e
@@ -164,7 +164,7 @@ def _round_exactly(a: np.ndarray, scale: float) -> np.ndarray:
     return low + ((side > 0) | ((side == 0) & even_up))
 
 
-def _split(v: np.ndarray | np.float64) -> tuple[np.ndarray, np.ndarray]:
+def _split(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Veltkamp split: ``v == hi + lo`` with 26-bit halves whose products are exact."""
     t = v * 134217729.0  # 2**27 + 1
     hi = t - (t - v)
