@@ -1,16 +1,23 @@
-"""Writes on labs and memberships."""
+"""Writes on labs and memberships. Member changes made by a manager go to the audit log."""
 
 from __future__ import annotations
 
+from django.contrib.auth import get_user_model
 from django.db import transaction
+from django.db.models import Q
 from django.utils.text import slugify
 
+from ujiweb.audit import services as audit
 from ujiweb.labs import policy
 from ujiweb.labs.models import Lab, Membership, Role
 
 
 class LastManagerError(ValueError):
     """A lab must keep at least one manager."""
+
+
+class InviteError(ValueError):
+    """The person to add cannot be found, or is a member already; the message says which."""
 
 
 def create_lab(*, name: str, slug: str | None = None, creator=None) -> Lab:
@@ -34,11 +41,48 @@ def add_member(*, lab: Lab, user, role: str = Role.VIEWER, by=None) -> Membershi
         membership, created = Membership.objects.select_for_update().get_or_create(
             lab=lab, user=user, defaults={"role": role}
         )
-        if not created and membership.role != role:
+        if created:
+            _audit(by, lab, "member_added", user, {"role": role})
+        elif membership.role != role:
             _check_keeps_a_manager(lab, membership, new_role=role)
+            _audit(by, lab, "member_role_changed", user, {"from": membership.role, "to": role})
             membership.role = role
             membership.save(update_fields=["role"])
     return membership
+
+
+def invite_member(*, lab: Lab, who: str, role: str = Role.VIEWER, by) -> Membership:
+    """Add the existing user whose username or email is ``who`` to ``lab``.
+
+    Raises InviteError when no account (or more than one, for an email) matches, or when the
+    user is a member already (change their role instead).
+    """
+    policy.require(by, policy.Action.MANAGE, lab)
+    who = who.strip()
+    if not who:
+        raise InviteError("Give the username or the email address of the person to add.")
+    users = get_user_model().objects.filter(is_active=True)
+    found = list(users.filter(Q(username__iexact=who) | Q(email__iexact=who))[:2])
+    exact = [u for u in found if u.get_username().lower() == who.lower()]
+    if exact:
+        found = exact[:1]
+    if not found:
+        raise InviteError(
+            f"No account has the username or email {who!r}. People need an account before "
+            "they can be added; ask an administrator to create one."
+        )
+    if len(found) > 1:
+        raise InviteError(
+            f"Several accounts use the email {who!r}; add the person by username instead."
+        )
+    user = found[0]
+    existing = Membership.objects.filter(lab=lab, user=user).first()
+    if existing is not None:
+        raise InviteError(
+            f"{user.get_username()} is already a {existing.role} of {lab.name}; change "
+            "their role in the list instead."
+        )
+    return add_member(lab=lab, user=user, role=role, by=by)
 
 
 def remove_member(*, lab: Lab, user, by=None) -> None:
@@ -49,7 +93,23 @@ def remove_member(*, lab: Lab, user, by=None) -> None:
         if membership is None:
             return
         _check_keeps_a_manager(lab, membership, new_role=None)
+        _audit(by, lab, "member_removed", user, {"role": membership.role})
         membership.delete()
+
+
+def _audit(by, lab: Lab, action: str, member, details: dict) -> None:
+    # Changes made by administrative commands (by=None: the demo, the shell, the tests'
+    # factories) are not a manager's doing; the admin keeps its own history.
+    if by is None:
+        return
+    audit.record(
+        actor=by,
+        lab=lab,
+        action=action,
+        object_type="membership",
+        object_label=member.get_username(),
+        details=details,
+    )
 
 
 def _check_keeps_a_manager(lab: Lab, membership: Membership, *, new_role: str | None) -> None:

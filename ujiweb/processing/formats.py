@@ -126,6 +126,60 @@ def read_angle_table(f: BinaryIO | bytes) -> AngleData:
         )
 
 
+@dataclass(frozen=True)
+class AngleColumns:
+    """Chosen angles of one trial, without the markers: what an export needs.
+
+    ``values`` float32 (n_frames, k) in degrees, NaN where missing; ``filled`` bool (n_frames, k);
+    ``frames`` int32 (n_frames,); ``time`` float64 (n_frames,) seconds from the first frame.
+    """
+
+    names: tuple[str, ...]
+    frames: np.ndarray
+    time: np.ndarray
+    values: np.ndarray
+    filled: np.ndarray
+    rate_hz: float
+    first_frame: int
+
+
+def read_angle_columns(f: BinaryIO | bytes, names: list[str] | None = None) -> AngleColumns:
+    """The angles ``names`` (all when None, file order otherwise kept as asked) of an ``.npz``
+    written by :func:`angle_table_bytes`, reading none of its marker arrays.
+
+    Raises KeyError naming the first unknown angle.
+    """
+    if isinstance(f, bytes | bytearray):
+        f = io.BytesIO(f)
+    with np.load(f, allow_pickle=False) as z:
+        version = int(z["format_version"])
+        if version != FORMAT_VERSION:
+            raise ValueError(f"angle table format {version}; this code reads {FORMAT_VERSION}")
+        stored = tuple(json.loads(str(z["names"])))
+        values = z["values"]
+        n, k = values.shape
+        filled = np.unpackbits(z["filled_bits"], count=n * k).astype(bool).reshape(n, k)
+        if names is None:
+            chosen = stored
+        else:
+            position = {name: i for i, name in enumerate(stored)}
+            unknown = [name for name in names if name not in position]
+            if unknown:
+                raise KeyError(unknown[0])
+            chosen = tuple(names)
+            idx = [position[name] for name in chosen]
+            values, filled = values[:, idx], filled[:, idx]
+        return AngleColumns(
+            names=chosen,
+            frames=z["frames"],
+            time=z["time"],
+            values=values,
+            filled=filled,
+            rate_hz=float(z["rate_hz"]),
+            first_frame=int(z["first_frame"]),
+        )
+
+
 def _nan_to_none(values: np.ndarray) -> list[float | None]:
     return [None if np.isnan(v) else float(v) for v in values]
 

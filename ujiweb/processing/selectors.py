@@ -125,6 +125,20 @@ def latest_result_of_trial(user, trial: Trial) -> TrialResult | None:
     )
 
 
+def result_of_trial(user, trial: Trial, run_id=None) -> TrialResult | None:
+    """The trial's result in the run ``run_id`` (404 when that run has none), or, without a
+    run, its newest succeeded one (None when the trial was never processed)."""
+    if run_id is None:
+        return latest_result_of_trial(user, trial)
+    policy.require(user, Action.VIEW, trial)
+    return policy.get_or_404(
+        user,
+        Action.VIEW,
+        trial.results.select_related("run", "angles", "angles_csv", "mot", "trc"),
+        run__public_id=run_id,
+    )
+
+
 def summaries_of(user, result: TrialResult) -> models.QuerySet[AngleSummary]:
     """Per-angle summaries of one trial result, in angle-dictionary order."""
     policy.require(user, Action.VIEW, result)
@@ -189,3 +203,15 @@ def angle_values(
     idx = [data.names.index(n) for n in keep]
     payload = np.ascontiguousarray(data.values[:, idx].T, dtype="<f4").tobytes()
     return keep, data.frames, payload
+
+
+def angle_columns(
+    user, result: TrialResult, names: list[str] | None = None
+) -> formats.AngleColumns:
+    """The angles ``names`` (every angle when None) of one trial result, without its markers.
+
+    Raises KeyError naming the first angle the result does not have.
+    """
+    policy.require(user, Action.VIEW, result)
+    with result.angles.file.open("rb") as f:
+        return formats.read_angle_columns(f.read(), names)

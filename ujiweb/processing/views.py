@@ -1,6 +1,7 @@
 """File downloads: every stored file and the session bundles, through the access policy.
 
-A file or run of a lab the user does not belong to is a 404, like a file that does not exist.
+A file or run the user may not read is a 404, like a file that does not exist. Every
+download is written to the audit log of the lab that owns the data.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from django.contrib.auth.decorators import login_required
 from django.http import FileResponse, Http404
 from django.views.decorators.http import require_GET
 
+from ujiweb.audit import services as audit
 from ujiweb.processing import bundle, selectors
 from ujiweb.studies import selectors as studies
 
@@ -17,6 +19,7 @@ from ujiweb.studies import selectors as studies
 @login_required
 def download_file(request, file_id):
     stored = studies.file_for(request.user, file_id)
+    audit.file_downloaded(request.user, stored, via="web")
     return FileResponse(
         stored.file.open("rb"),
         as_attachment=True,
@@ -44,6 +47,7 @@ def download_session_bundle(request, session_id):
 
 def _bundle_response(user, run):
     archive, filename = bundle.build(user, run)
+    audit.bundle_downloaded(user, run, via="web")
     return FileResponse(
         archive, as_attachment=True, filename=filename, content_type="application/zip"
     )

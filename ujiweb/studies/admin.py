@@ -20,11 +20,21 @@ class TrialInline(admin.TabularInline):
 
 @admin.register(Session)
 class SessionAdmin(admin.ModelAdmin):
-    list_display = ["subject", "date", "side", "protocol", "created_at"]
-    list_filter = ["subject__lab", "side"]
+    list_display = ["subject", "date", "side", "protocol", "visibility", "created_at"]
+    list_filter = ["subject__lab", "side", "visibility"]
     search_fields = ["subject__code", "protocol"]
     raw_id_fields = ["ref1", "ref2", "subject"]
-    readonly_fields = ["public_id", "created_at"]
+    # Visibility changes go through the sharing service (the lab's managers), which writes
+    # the audit log; the admin shows them only.
+    readonly_fields = [
+        "public_id",
+        "created_at",
+        "visibility",
+        "shared_with",
+        "consortium",
+        "embargo_until",
+        "release_to",
+    ]
     inlines = [TrialInline]
 
 
@@ -33,4 +43,5 @@ class StoredFileAdmin(admin.ModelAdmin):
     list_display = ["original_name", "kind", "lab", "size", "sha256", "created_at"]
     list_filter = ["kind", "lab"]
     search_fields = ["original_name", "sha256"]
+    raw_id_fields = ["session"]
     readonly_fields = ["public_id", "created_at", "sha256", "size"]

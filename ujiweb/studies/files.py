@@ -178,3 +178,41 @@ def delete_tree(prefix: str) -> int:
     for d in dirs:
         count += delete_tree(f"{prefix}/{d}")
     return count
+
+
+def delete_stored(names: list[str], folders: list[str]) -> int:
+    """Delete stored files by name, then whatever is left under ``folders``; returns how many.
+
+    Best effort like :func:`delete_tree`. On a local file system the emptied folders go too,
+    so nothing of a deleted session stays behind, not even its directory names.
+    """
+    count = 0
+    for name in names:
+        try:
+            if default_storage.exists(name):
+                default_storage.delete(name)
+                count += 1
+        except OSError:
+            pass
+    for folder in folders:
+        count += delete_tree(folder)
+        _remove_empty_dirs(folder)
+    return count
+
+
+def _remove_empty_dirs(prefix: str) -> None:
+    try:
+        root = Path(default_storage.path(prefix))
+    except NotImplementedError:  # object storage has no directories
+        return
+    if not root.is_dir():
+        return
+    for path in sorted((p for p in root.rglob("*") if p.is_dir()), reverse=True):
+        try:
+            path.rmdir()
+        except OSError:
+            pass
+    try:
+        root.rmdir()
+    except OSError:
+        pass

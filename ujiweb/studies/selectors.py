@@ -41,6 +41,19 @@ def sessions_for(
     return qs.annotate(n_trials=models.Count("trials"))
 
 
+def holding_files(sessions: models.QuerySet[Session], checksums) -> models.QuerySet[Session]:
+    """``sessions`` narrowed to those whose current Ref1, Ref2 and task files include a file
+    with each SHA-256 of ``checksums`` (how a bulk upload finds what it already sent)."""
+    for digest in checksums:
+        in_trials = Trial.objects.filter(file__sha256=digest).values("session_id")
+        sessions = sessions.filter(
+            models.Q(ref1__sha256=digest)
+            | models.Q(ref2__sha256=digest)
+            | models.Q(pk__in=in_trials)
+        )
+    return sessions
+
+
 def session_for(user, public_id, action: Action = Action.VIEW) -> Session:
     """One session with its subject, lab, Ref1 and Ref2 loaded."""
     return policy.get_or_404(

@@ -556,3 +556,134 @@ def set_event_frame(*, user, trial: Trial, frame: int | None) -> Trial:
         trial.save(update_fields=["event_frame"])
         processing.update_event_values(trial)
     return trial
+
+
+def update_session(*, user, session: Session, **changes) -> Session:
+    """Change the ``date``, ``protocol`` or ``notes`` of ``session``.
+
+    The processing options change with a re-run (``processing.services.reprocess_session``),
+    the visibility through ``sharing.services.set_visibility``.
+    """
+    policy.require(user, Action.CONTRIBUTE, session)
+    unknown = set(changes) - {"date", "protocol", "notes"}
+    if unknown:
+        raise TypeError(f"Unknown session fields: {', '.join(sorted(unknown))}")
+    if "protocol" in changes:
+        changes["protocol"] = (changes["protocol"] or "").strip()
+        if len(changes["protocol"]) > 200:
+            raise UploadRejected(
+                [UploadProblem("", "", "The protocol is longer than 200 characters.")]
+            )
+    if "notes" in changes:
+        changes["notes"] = changes["notes"] or ""
+    if "date" in changes and not isinstance(changes["date"], dt.date):
+        raise UploadRejected([UploadProblem("", "", "Give the session date as YYYY-MM-DD.")])
+    for name, value in changes.items():
+        setattr(session, name, value)
+    if changes:
+        with transaction.atomic():
+            session.save(update_fields=list(changes))
+    return session
+
+
+_TRIAL_LABELS = ("label", "grasp_type", "object_name", "repetition", "event_frame")
+
+
+def update_trial(*, user, trial: Trial, **changes) -> Trial:
+    """Change a trial's labels (``label``, ``grasp_type``, ``object_name``, ``repetition``)
+    or its ``event_frame`` (whose summaries are then updated, as by :func:`set_event_frame`)."""
+    policy.require(user, Action.CONTRIBUTE, trial)
+    unknown = set(changes) - set(_TRIAL_LABELS)
+    if unknown:
+        raise TypeError(f"Unknown trial fields: {', '.join(sorted(unknown))}")
+    merged = {name: getattr(trial, name) for name in _TRIAL_LABELS} | changes
+    merged["label"] = (merged["label"] or "").strip()
+    merged["object_name"] = (merged["object_name"] or "").strip()
+    key = f"trials.{trial.position}"
+    problems = [
+        UploadProblem(key, p.file_name, p.message)
+        for p in _trial_problems(
+            [
+                TrialUpload(
+                    file=File(None, name=trial.file.original_name),
+                    label=merged["label"],
+                    grasp_type=merged["grasp_type"],
+                    object_name=merged["object_name"],
+                    repetition=merged["repetition"],
+                )
+            ]
+        )
+    ]
+    if not merged["label"]:
+        problems.append(UploadProblem(key, "", "Give the task a label."))
+    if len(merged["object_name"]) > 200:
+        problems.append(UploadProblem(key, "", "The object name is longer than 200 characters."))
+    if problems:
+        raise UploadRejected(problems)
+    event_changed = merged["event_frame"] != trial.event_frame
+    with transaction.atomic():
+        for name in _TRIAL_LABELS:
+            setattr(trial, name, merged[name])
+        trial.save(update_fields=list(_TRIAL_LABELS))
+        if event_changed:
+            processing.update_event_values(trial)
+    return trial
+
+
+def add_trial(
+    *, user, session: Session, upload: TrialUpload, reprocess: bool = True
+) -> tuple[Trial, object]:
+    """Add a task file to ``session``, checked with the session's other files.
+
+    Returns ``(trial, run)``: with ``reprocess`` the run queued for the session, else None.
+    Raises UploadRejected (nothing changes) or RunInProgress while the session is processed.
+    """
+    policy.require(user, Action.CONTRIBUTE, session)
+    if processing.active_run(session) is not None:
+        raise RunInProgress("The session is being processed; add the task when it is done.")
+    current: dict[str, StoredFile] = {"ref1": session.ref1, "ref2": session.ref2}
+    for trial in session.trials.select_related("file"):
+        current[f"trials.{trial.position}"] = trial.file
+    position = 1 + max((_trial_index(k) for k in current if k.startswith("trials.")), default=-1)
+    key = f"trials.{position}"
+    problems = [UploadProblem(key, p.file_name, p.message) for p in _trial_problems([upload])]
+    if problems:
+        raise UploadRejected(problems)
+    options = session.process_options()
+    with files.staging_dir() as directory:
+        fixed = {
+            k: (files.fetch(f, directory, prefix=k.replace(".", "-")), f.original_name)
+            for k, f in current.items()
+        }
+        checked = _check(directory, {key: upload.file}, options, fixed=fixed)
+        if checked.problems:
+            raise UploadRejected(checked.problems)
+        saved: list[str] = []
+        try:
+            with transaction.atomic():
+                # Two additions at once would both take the next position: the second waits.
+                Session.objects.select_for_update().filter(pk=session.pk).first()
+                if session.trials.filter(position=position).exists():
+                    raise RunInProgress("Another task was just added; try again.")
+                stored = _store_upload(
+                    checked, key, lab=session.lab, user=user, saved=saved, session=session
+                )
+                trial = Trial.objects.create(
+                    session=session,
+                    position=position,
+                    file=stored,
+                    label=upload.label.strip() or Path(stored.original_name).stem,
+                    grasp_type=upload.grasp_type,
+                    object_name=upload.object_name.strip(),
+                    repetition=upload.repetition,
+                    event_frame=upload.event_frame,
+                )
+                run = (
+                    processing.queue_run(session=session, options=options, user=user)
+                    if reprocess
+                    else None
+                )
+        except BaseException:
+            files.delete_quietly(saved)
+            raise
+    return trial, run

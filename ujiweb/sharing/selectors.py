@@ -1,0 +1,47 @@
+"""Reads for sharing: what a manager may share with, and a session's sharing in words."""
+
+from __future__ import annotations
+
+from django.db import models
+
+from ujiweb.labs import policy
+from ujiweb.labs.models import Lab
+from ujiweb.labs.policy import Action
+from ujiweb.sharing.models import Consortium, Release, Visibility
+
+
+def share_targets(user, session) -> tuple[models.QuerySet[Lab], models.QuerySet[Consortium]]:
+    """``(labs, consortia)`` the session's managers may share it with.
+
+    Every other lab of the database (lab names are a directory, not data), and the consortia
+    the owning lab belongs to. 403 for users who may not share the session.
+    """
+    policy.require(user, Action.SHARE, session)
+    lab = session.subject.lab
+    return (
+        Lab.objects.exclude(pk=lab.pk).order_by("name"),
+        Consortium.objects.filter(labs=lab).order_by("name"),
+    )
+
+
+def describe(session) -> str:
+    """The session's sharing in one sentence, e.g. "Private to Hand Lab; public from
+    2027-01-01"."""
+    lab = session.subject.lab
+    if session.visibility == Visibility.LABS:
+        names = ", ".join(sorted(x.name for x in session.shared_with.all()))
+        text = f"Shared by {lab.name} with {names}"
+    elif session.visibility == Visibility.CONSORTIUM:
+        text = f"Shared by {lab.name} with the consortium {session.consortium}"
+    elif session.visibility == Visibility.PUBLIC:
+        text = "Public"
+    else:
+        text = f"Private to {lab.name}"
+    if session.embargo_until:
+        to = (
+            f"the consortium {session.consortium}"
+            if session.release_to == Release.CONSORTIUM
+            else "the public"
+        )
+        text += f"; visible to {to} from {session.embargo_until:%Y-%m-%d}"
+    return text
