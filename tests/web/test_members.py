@@ -25,7 +25,7 @@ def team(make_lab, boss):
 
 
 def test_a_manager_invites_an_existing_user_by_username_or_email(make_user, team, boss):
-    by_name = make_user("Nadia")
+    make_user("Nadia")
     by_mail = make_user("omar")
     by_mail.email = "Omar@Example.org"
     by_mail.save()

@@ -57,7 +57,9 @@ def readers(w) -> set[str]:
 
 
 def share(w, visibility, **kw):
-    return sharing.set_visibility(user=w["manager"], session=w["session"], visibility=visibility, **kw)
+    return sharing.set_visibility(
+        user=w["manager"], session=w["session"], visibility=visibility, **kw
+    )
 
 
 def test_a_new_session_is_read_by_its_labs_members_only(world):
