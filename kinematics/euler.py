@@ -95,8 +95,8 @@ def _decompose(
     alpha = np.arcsin(np.clip(r21, -1.0, 1.0))
     beta = np.arctan2(-r20, r22)
     gamma = np.arctan2(-r01, r11)
-    # cos(alpha) from the entries themselves: asin loses precision near ±90°.
-    singular = np.hypot(r20, r22) < GIMBAL_TOLERANCE
+    # cos(alpha) from the entries themselves (asin loses precision near ±90°), squared.
+    singular = r20 * r20 + r22 * r22 < GIMBAL_TOLERANCE**2
     if np.any(singular):
         beta = np.where(singular, 0.0, beta)
         gamma = np.where(singular, np.arctan2(r10, r00), gamma)

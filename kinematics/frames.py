@@ -267,10 +267,14 @@ def homogeneous(rotation: np.ndarray, origin: np.ndarray) -> np.ndarray:
 # arrays whose components interleave. The public functions above stay time-first.
 
 
-def _cross_c(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.stack(
-        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-    )
+def _cross_c(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    np.multiply(a[1], b[2], out=out[0])
+    out[0] -= a[2] * b[1]
+    np.multiply(a[2], b[0], out=out[1])
+    out[1] -= a[0] * b[2]
+    np.multiply(a[0], b[1], out=out[2])
+    out[2] -= a[1] * b[0]
+    return out
 
 
 def _normalise_c(v: np.ndarray) -> np.ndarray:
@@ -279,11 +283,19 @@ def _normalise_c(v: np.ndarray) -> np.ndarray:
     return v
 
 
-def _axes_c(y_dir: np.ndarray, aux: np.ndarray) -> np.ndarray:
-    """(3 axes, 3 components, k, n) from component-first y directions and aux vectors."""
-    x = _normalise_c(_cross_c(y_dir, aux))
-    y = _normalise_c(y_dir.copy())
-    return np.stack((x, y, _cross_c(x, y)))
+def _axes_c(y_dir: np.ndarray, aux: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Fill ``out`` (3 axes, 3 components, k, n) from y directions and aux vectors."""
+    _normalise_c(_cross_c(y_dir, aux, out[0]))
+    out[1] = y_dir
+    _normalise_c(out[1])
+    _cross_c(out[0], out[1], out[2])
+    return out
+
+
+# Segment order inside the kernel: SEGMENTS lists the marker-vector segments, then the thumb
+# ones, then those whose aux is another segment's Z, so each group is one slice of the output.
+_N_VEC, _N_THUMB = len(VECTOR_AUX_SEGMENTS), len(THUMB_SEGMENTS)
+_Z_PARENT = [SEGMENTS.index(parent) for _, _, parent in Z_AUX_SEGMENTS.values()]
 
 
 def segment_axes(points: Points, thumb: ThumbCalibration) -> np.ndarray:
@@ -312,26 +324,24 @@ def segment_axes(points: Points, thumb: ThumbCalibration) -> np.ndarray:
     def take(names: list[str]) -> np.ndarray:
         return p[:, [where[m] for m in names]]
 
+    out = np.empty((3, 3, len(SEGMENTS), n))
     vec = list(VECTOR_AUX_SEGMENTS.values())
     y_dir = take([s[0] for s in vec]) - take([s[1] for s in vec])
     y_dir[:, 0] *= -1.0  # wrist: Y = FRA - WRC, FRA being the proximal marker
-    first = _axes_c(y_dir, take([s[2] for s in vec]) - take([s[3] for s in vec]))
+    _axes_c(y_dir, take([s[2] for s in vec]) - take([s[3] for s in vec]), out[:, :, :_N_VEC])
 
     th = list(THUMB_SEGMENTS.values())
     aux = (p[:, where["MCP1B"]] - p[:, where["MCP1A"]])[:, None, :]
-    thumb_axes = _axes_c(take([s[0] for s in th]) - take([s[1] for s in th]), aux)
+    thumb_axes = out[:, :, _N_VEC : _N_VEC + _N_THUMB]
+    _axes_c(take([s[0] for s in th]) - take([s[1] for s in th]), aux, thumb_axes)
     psi = np.array([thumb.psi[s] for s in THUMB_SEGMENTS])[None, :, None]
     c, s_ = np.cos(psi), np.sin(psi)
     x, z = thumb_axes[0].copy(), thumb_axes[2].copy()
     thumb_axes[0] = c * x - s_ * z
     thumb_axes[2] = s_ * x + c * z
 
-    done = {
-        **{name: first[:, :, i] for i, name in enumerate(VECTOR_AUX_SEGMENTS)},
-        **{name: thumb_axes[:, :, i] for i, name in enumerate(THUMB_SEGMENTS)},
-    }
     zs = list(Z_AUX_SEGMENTS.values())
-    z_aux = np.stack([done[parent][2] for _, _, parent in zs], axis=1)
-    last = _axes_c(take([s[0] for s in zs]) - take([s[1] for s in zs]), z_aux)
-    done.update({name: last[:, :, i] for i, name in enumerate(Z_AUX_SEGMENTS)})
-    return np.stack([done[s] for s in SEGMENTS], axis=2)
+    z_aux = out[2][:, _Z_PARENT]
+    y_dir = take([s[0] for s in zs]) - take([s[1] for s in zs])
+    _axes_c(y_dir, z_aux, out[:, :, _N_VEC + _N_THUMB :])
+    return out

@@ -62,6 +62,32 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return marker, starts, stops
 
 
+def missing_samples(points: np.ndarray) -> np.ndarray:
+    """True where a marker sample is missing (any coordinate NaN), shape ``points.shape[:-1]``.
+
+    Written as three element-wise tests: ``np.isnan(points).any(axis=-1)`` reduces over a
+    length-3 axis, which is several times slower on long trials.
+    """
+    return np.isnan(points[..., 0]) | np.isnan(points[..., 1]) | np.isnan(points[..., 2])
+
+
+def gap_stats(missing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Missing frames and longest run of consecutive missing frames, per marker.
+
+    Parameters
+    ----------
+    missing : ndarray of bool, shape (n_frames, n_markers)
+
+    Returns
+    -------
+    missing_frames, longest_gap : ndarray of int, shape (n_markers,)
+    """
+    marker, starts, stops = _runs(missing)
+    longest = np.zeros(missing.shape[1], dtype=np.int64)
+    np.maximum.at(longest, marker, stops - starts)
+    return missing.sum(axis=0), longest
+
+
 def fill_gaps(points: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:
     """Fill short gaps of marker trajectories with local cubic splines.
 
@@ -91,7 +117,7 @@ def fill_gaps(points: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]
     shape = np.shape(points)
     work = _as_markers(points, "fill_gaps")
     n_frames = work.shape[0]
-    missing = np.isnan(work).any(axis=-1)
+    missing = missing_samples(work)
     work[missing] = np.nan
     mask = np.zeros(missing.shape, dtype=bool)
     if max_gap == 0 or not missing.any():
@@ -185,7 +211,7 @@ def lowpass(points: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4
 
     shape = np.shape(points)
     work = _as_markers(points, "lowpass")
-    missing = np.isnan(work).any(axis=-1)
+    missing = missing_samples(work)
     work[missing] = np.nan
     # Runs of equal length (of any marker) are filtered together, one call per length.
     marker, starts, stops = _runs(~missing)

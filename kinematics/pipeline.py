@@ -260,19 +260,6 @@ def _reference(
     return reference, s1, s2
 
 
-def _missing(points: np.ndarray) -> np.ndarray:
-    return np.isnan(points).any(axis=-1)
-
-
-def _gap_stats(missing: np.ndarray) -> tuple[int, int]:
-    """(missing frames, longest run) of a (n_frames,) mask."""
-    if not missing.any():
-        return 0, 0
-    padded = np.concatenate(([0], missing.view(np.int8), [0]))
-    edges = np.flatnonzero(np.diff(padded))
-    return int(missing.sum()), int((edges[1::2] - edges[::2]).max())
-
-
 def _prepare_task(
     m: _Mapped, mode: str, options: ProcessOptions
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, object]]:
@@ -284,20 +271,24 @@ def _prepare_task(
         filled_pts = gaps.lowpass(filled_pts, m.capture.rate_hz, options.lowpass_hz)
     points = {n: filled_pts[:, i] for i, n in enumerate(names)}
     masks = {n: filled_mask[:, i] for i, n in enumerate(names)}
-    qc_markers = []
-    for i, n in enumerate(names):
-        miss, longest = _gap_stats(_missing(raw[:, i]))
-        qc_markers.append(
-            {
-                "name": n,
-                "label": m.map.labels.get(n, ""),
-                "missing_frames": miss,
-                "longest_gap": longest,
-                "filled_frames": int(filled_mask[:, i].sum()),
-                "missing_after_fill": int(_missing(filled_pts[:, i]).sum()),
-            }
-        )
-    points, provenance = markers.apply_cmc34(points, mode, source=m.capture.source)
+    missing, longest = gaps.gap_stats(gaps.missing_samples(raw))
+    left = gaps.missing_samples(filled_pts).sum(axis=0)
+    filled_frames = filled_mask.sum(axis=0)
+    qc_markers = [
+        {
+            "name": n,
+            "label": m.map.labels.get(n, ""),
+            "missing_frames": int(missing[i]),
+            "longest_gap": int(longest[i]),
+            "filled_frames": int(filled_frames[i]),
+            "missing_after_fill": int(left[i]),
+        }
+        for i, n in enumerate(names)
+    ]
+    # Only the CMC markers enter the interpolation: pass those, keep the others as they are.
+    cmc = {k: points[k] for k in ("CMC2", "CMC3", "CMC4", "CMC5") if k in points}
+    cmc, provenance = markers.apply_cmc34(cmc, mode, source=m.capture.source)
+    points.update(cmc)
     for n in ("CMC3", "CMC4"):
         if provenance.get(n) == "interpolated":
             masks[n] = masks["CMC2"] | masks["CMC5"]

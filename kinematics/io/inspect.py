@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinematics.gaps import gap_stats
 from kinematics.io import read_capture
 from kinematics.io._common import PathLike
 
@@ -23,12 +24,8 @@ def missing_runs(values: np.ndarray) -> tuple[int, int]:
     (int, int)
         ``(missing_frames, longest_gap)``.
     """
-    missing = np.isnan(values).any(axis=1)
-    if not missing.any():
-        return 0, 0
-    edges = np.diff(np.concatenate([[0], missing.astype(np.int8), [0]]))
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return int(missing.sum()), int((stops - starts).max())
+    missing, longest = gap_stats(np.isnan(values).any(axis=1)[:, None])
+    return int(missing[0]), int(longest[0])
 
 
 def inspect_file(path: PathLike, *, name: str | None = None) -> dict[str, object]:
