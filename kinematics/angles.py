@@ -6,19 +6,29 @@ flexion/extension, about X abduction/adduction, about Y axial rotation. For a ri
 segment axes are X volar, Y proximal, Z radial; left hands are mirrored into a right hand
 before any frame is built, so every sign below holds on both sides.
 
+After compensation the rotation axes of a joint are those of its distal segment in the
+reference posture (``R_prox @ R_ref``), so every angle is a rotation away from Ref1 (fingers)
+or Ref2 (thumb) about the distal segment's own reference axes.
+
 Signs
 -----
-- Finger and thumb F/E: positive is flexion (the distal segment turns volarly, as the thumb
-  curls in Ref2).
+- Finger F/E (MCP, PIP, DIP): positive is flexion (the distal segment turns volarly).
 - Finger MCP Ab/Ad: positive moves the distal segment toward the ulnar (little-finger) side.
-- Thumb CMC1 and MCP1 Ab/Ad: rotation about the X axis of the proximal frame; positive moves
-  the distal segment toward the ulnar side of the proximal frame, which for CMC1 is the
-  index metacarpal: positive CMC1 Ab/Ad is adduction of the thumb toward the palm's ulnar
-  side, negative is radial abduction away from the index.
+- Thumb F/E (CMC1, MCP1, IP1): rotation about the normal n of the Ref2 thumb plane, so
+  within that plane; positive as the thumb curls in Ref2 (toward and across the palm);
+  radial abduction of the thumb in its plane is negative CMC1 flexion.
+- Thumb Ab/Ad (CMC1, MCP1): rotation about the thumb frame's X, i.e. out of the Ref2 thumb
+  plane; positive moves the distal segment toward -n: dorsally when the thumb plane lies
+  near the palm plane, so palmar abduction is negative.
 - CMC4/CMC5 F/E: positive is palmar flexion of the 4th/5th metacarpal (cupping of the palm).
-- UJI wrist: positive flexion is palmar flexion, positive deviation is ulnar deviation.
+  The metacarpal frames use MCP-to-MCP aux vectors (HAND_MODEL.md §3), so the palm joints
+  are coupled: a pure CMC4 flexion also shows as some CMC5 flexion and MCP5 abduction.
+- UJI wrist (wrist frame -> metacarpal 3): positive flexion is palmar flexion, positive
+  deviation is ulnar deviation.
 - Axial rotation (about Y): positive is right-handed about the proximally pointing long axis.
-- Arm angles come from the Vicon Upper Limb model outputs and keep Vicon's signs.
+- Arm angles come from the Vicon Upper Limb model outputs and keep Vicon's signs. A task
+  without Upper Limb outputs gets ``wrist_flexion``/``wrist_deviation`` from the UJI wrist
+  instead; the QC report's ``wrist_source`` says which ("vicon" or "uji").
 """
 
 from __future__ import annotations
@@ -46,6 +56,8 @@ FINGERS = {2: "index", 3: "middle", 4: "ring", 5: "little"}
 
 _FLEX = "flexion positive (distal segment turns volarly)"
 _ULNAR = "positive toward the ulnar (little-finger) side"
+_THUMB_FLEX = "in the Ref2 thumb plane; positive as the thumb curls (radial abduction negative)"
+_THUMB_AB = "out of the Ref2 thumb plane; positive toward -n (palmar abduction negative)"
 _AXIAL = "right-handed about the distal segment's proximally pointing long axis"
 
 
@@ -63,16 +75,16 @@ def _hand_angles() -> list[Angle]:
         in_mot: bool = True,
     ) -> None:
         low = j.lower()
-        out.append(
-            Angle(f"{low}_flexion", j, "flexion", "Z", _FLEX, ref, group, prox, dist, in_mot)
-        )
+        thumb = group == "thumb"
+        flex, ab = (_THUMB_FLEX, _THUMB_AB) if thumb else (_FLEX, _ULNAR)
+        out.append(Angle(f"{low}_flexion", j, "flexion", "Z", flex, ref, group, prox, dist, in_mot))
         out.append(
             Angle(
                 f"{low}_abduction",
                 j,
                 "abduction",
                 "X",
-                _ULNAR,
+                ab,
                 ref,
                 group,
                 prox,
@@ -138,6 +150,11 @@ def _hand_angles() -> list[Angle]:
     return out
 
 
+_WRIST_SOURCE = (
+    "Vicon sign; from the UJI wrist (palmar flexion, ulnar deviation positive) when the task "
+    "has no Upper Limb outputs (see the report's wrist_source)"
+)
+
 ARM_ANGLES: tuple[Angle, ...] = (
     Angle("shoulder_plane", "SHOULDER", "arm", "ShoulderAngles X", "Vicon sign", "Vicon", "arm"),
     Angle(
@@ -146,8 +163,8 @@ ARM_ANGLES: tuple[Angle, ...] = (
     Angle("shoulder_rotation", "SHOULDER", "arm", "ShoulderAngles Z", "Vicon sign", "Vicon", "arm"),
     Angle("elbow_flexion", "ELBOW", "arm", "ElbowAngles X", "Vicon sign", "Vicon", "arm"),
     Angle("pro_sup", "ELBOW", "arm", "ElbowAngles Y", "Vicon sign", "Vicon", "arm"),
-    Angle("wrist_flexion", "WRIST", "arm", "WristAngles X", "Vicon sign", "Vicon", "arm"),
-    Angle("wrist_deviation", "WRIST", "arm", "WristAngles Z", "Vicon sign", "Vicon", "arm"),
+    Angle("wrist_flexion", "WRIST", "arm", "WristAngles X", _WRIST_SOURCE, "Vicon", "arm"),
+    Angle("wrist_deviation", "WRIST", "arm", "WristAngles Z", _WRIST_SOURCE, "Vicon", "arm"),
 )
 
 HAND_ANGLES: tuple[Angle, ...] = tuple(_hand_angles())

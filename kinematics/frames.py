@@ -135,15 +135,22 @@ class ThumbCalibration:
         from the MCP1B-built frame to the normal-built frame in Ref2.
     planarity : float
         Second over first singular value of the centred thumb markers (0 = collinear).
+    curl_deg : float
+        Angle between MCP1A - CMC1 and FT1 - IP1 in Ref2: how curled the thumb is, which
+        decides the orientation of the normal.
     """
 
     normal: np.ndarray
     psi: dict[str, float]
     planarity: float
+    curl_deg: float = 0.0
 
 
 #: Ratio of singular values under which the Ref2 thumb markers count as collinear.
 MIN_THUMB_PLANARITY = 0.05
+#: Least Ref2 thumb curl (degrees between the metacarpal and distal phalanx directions). A
+#: straighter thumb leaves the sign of the plane normal, hence of every thumb angle, to noise.
+MIN_THUMB_CURL_DEG = 10.0
 
 
 def calibrate_thumb(pose: Mapping[str, np.ndarray], *, source: str = "Ref2") -> ThumbCalibration:
@@ -166,7 +173,16 @@ def calibrate_thumb(pose: Mapping[str, np.ndarray], *, source: str = "Ref2") -> 
             "the thumb slightly curled in one plane"
         )
     normal = vt[2]
-    curl = np.cross(pose["MCP1A"] - pose["CMC1"], pose["FT1"] - pose["IP1"])
+    u = _unit(pose["MCP1A"] - pose["CMC1"])
+    v = _unit(pose["FT1"] - pose["IP1"])
+    curl = np.cross(u, v)
+    curl_deg = float(np.degrees(np.arctan2(np.linalg.norm(curl), u @ v)))
+    if not curl_deg >= MIN_THUMB_CURL_DEG:
+        raise KinematicsInputError(
+            f"{source}: the thumb is not curled (MCP1A-CMC1 and FT1-IP1 are {curl_deg:.1f} "
+            f"degrees apart, expected at least {MIN_THUMB_CURL_DEG:g}): Ref2 needs the thumb "
+            "slightly curled in one plane, or the direction of flexion is undefined"
+        )
     if normal @ curl < 0:
         normal = -normal
     psi: dict[str, float] = {}
@@ -184,7 +200,7 @@ def calibrate_thumb(pose: Mapping[str, np.ndarray], *, source: str = "Ref2") -> 
         psi[segment] = float(
             np.arctan2(-(by_normal[:, 0] @ by_b[:, 2]), by_normal[:, 0] @ by_b[:, 0])
         )
-    return ThumbCalibration(normal=normal, psi=psi, planarity=planarity)
+    return ThumbCalibration(normal=normal, psi=psi, planarity=planarity, curl_deg=curl_deg)
 
 
 def segment_rotations(

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 from kinematics import __version__, gaps, markers
 from kinematics import angles as dictionary
@@ -116,6 +117,8 @@ class Problem:
 
 
 SIDES = ("auto", "right", "left")
+#: |Ab/Ad| (degrees) past which a frame is reported as near the ZXY singularity.
+NEAR_GIMBAL_DEG = 85.0
 CMC34_MODES = ("auto", "measured", "interpolate")
 
 
@@ -269,6 +272,12 @@ def _prepare_task(
     filled_pts, filled_mask = gaps.fill_gaps(raw, options.max_gap)
     if options.lowpass_hz:
         filled_pts = gaps.lowpass(filled_pts, m.capture.rate_hz, options.lowpass_hz)
+        if filled_mask.any():
+            # The filter spreads a filled sample over its neighbours: flag those too, over
+            # about half a cutoff period each side (where the zero-lag response has decayed).
+            reach = int(np.ceil(m.capture.rate_hz / (2.0 * options.lowpass_hz)))
+            structure = np.ones((2 * reach + 1, 1), dtype=bool)
+            filled_mask = ndimage.binary_dilation(filled_mask, structure=structure)
     points = {n: filled_pts[:, i] for i, n in enumerate(names)}
     masks = {n: filled_mask[:, i] for i, n in enumerate(names)}
     missing, longest = gaps.gap_stats(gaps.missing_samples(raw))
@@ -286,7 +295,9 @@ def _prepare_task(
         for i, n in enumerate(names)
     ]
     # Only the CMC markers enter the interpolation: pass those, keep the others as they are.
-    cmc = {k: points[k] for k in ("CMC2", "CMC3", "CMC4", "CMC5") if k in points}
+    cmc: dict[str, np.ndarray] = {
+        k: points[k] for k in ("CMC2", "CMC3", "CMC4", "CMC5") if k in points
+    }
     cmc, provenance = markers.apply_cmc34(cmc, mode, source=m.capture.source)
     points.update(cmc)
     for n in ("CMC3", "CMC4"):
@@ -335,6 +346,13 @@ def _task_result(
         mot_columns=mot,
     )
     singular = {j: int(s.sum()) for j, s in hand.singular.items() if s.any()}
+    # Within a few degrees of alpha = ±90° the ZXY sequence hardly separates F/E from axial
+    # rotation: count those frames so a reader can doubt them (none occur on real hands).
+    near = {
+        j: int(k)
+        for j, _, _, _ in JOINTS
+        if (k := np.count_nonzero(np.abs(hand.values[angle_names(j)[1]]) > NEAR_GIMBAL_DEG))
+    }
     qc.update(
         {
             "name": name,
@@ -346,6 +364,7 @@ def _task_result(
             "wrist_source": wrist_source,
             "arm_outputs": bool(arm),
             "gimbal_frames": singular,
+            "near_gimbal_frames": near,
             "angles_missing_frames": {c: int(np.isnan(columns[c]).sum()) for c in mot},
             "angles_filled_frames": {c: int(fills[c].sum()) for c in mot},
             "unmatched_labels": list(m.map.unmatched),
@@ -355,6 +374,10 @@ def _task_result(
         f"{capture.source}: joint {j} reached the ZXY singularity in {k} frames; "
         "axial rotation set to 0 there"
         for j, k in singular.items()
+    ] + [
+        f"{capture.source}: joint {j} is within {90 - NEAR_GIMBAL_DEG:g} degrees of the ZXY "
+        f"singularity in {k} frames; its flexion and axial rotation are poorly separated there"
+        for j, k in near.items()
     ]
     qc["warnings"] = warnings
     return TaskResult(name=name, capture=capture, angles=table, markers=points, filled=masks, qc=qc)
@@ -418,6 +441,7 @@ def process_session(
         "references": {"Ref1": s1.qc(), "Ref2": s2.qc()},
         "thumb": {
             "planarity": reference.thumb.planarity,
+            "curl_deg": reference.thumb.curl_deg,
             "psi_deg": {k: float(np.degrees(v)) for k, v in reference.thumb.psi.items()},
         },
         "tasks": [r.qc for r in results],
