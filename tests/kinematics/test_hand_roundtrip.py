@@ -160,3 +160,23 @@ def test_filled_samples_are_flagged_on_every_angle_that_uses_the_marker():
         assert not flags[name].any(), name
     # The spline fill is close to the truth on this smooth motion.
     assert np.max(np.abs(table.column("mcp3_flexion") - sim.true_angles["mcp3_flexion"])) < 0.5
+
+
+def test_with_a_low_pass_the_fill_flags_cover_the_frames_the_filter_spreads_the_fill_over():
+    sim = simulate_session(seed=7)
+    values = {ch.label: ch.values.copy() for ch in sim.task.markers}
+    ft4 = next(label for label in values if label.endswith(":FT4"))
+    values[ft4][100:105] = np.nan
+    task = replace(
+        sim.task,
+        markers=tuple(
+            Channel(ch.label, ch.name, ch.subject, ch.units, values[ch.label])
+            for ch in sim.task.markers
+        ),
+    )
+    table = _process(sim, replace(OPTIONS, lowpass_hz=10.0), task=task)
+    flags = table.filled[:, table.names.index("dip4_flexion")]
+    reach = 5  # ceil(100 Hz / (2 * 10 Hz)) frames each side
+    assert flags[100 - reach : 105 + reach].all()
+    assert flags.sum() == 5 + 2 * reach
+    assert not table.filled[:, table.names.index("pip4_flexion")].any()
