@@ -38,12 +38,15 @@ def _cmd_process(args: argparse.Namespace) -> int:
 
     paths = [_existing(args.ref1), _existing(args.ref2), *(_existing(t) for t in args.task)]
     captures = [pipeline.read(p) for p in paths]
+    from kinematics.arm import ArmMapping
+
     options = pipeline.ProcessOptions(
         side=args.side,
         cmc34=args.cmc34,
         max_gap=args.max_gap,
         lowpass_hz=args.lowpass,
         profile=args.markers,
+        arm_mapping=ArmMapping.load(args.arm_mapping).columns if args.arm_mapping else None,
     )
     result = pipeline.process_session(
         captures[0],
@@ -112,6 +115,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="PROFILE",
         help="marker-set profile: a built-in name or a JSON/TOML alias file",
+    )
+    p.add_argument(
+        "--arm-mapping",
+        default=None,
+        metavar="JSON",
+        help='arm columns from other model outputs: {"elbow_flexion": ["ElbowAngles", "X"], ...}',
     )
     p.set_defaults(func=_cmd_process)
 

@@ -158,3 +158,44 @@ def test_process_on_a_left_hand_without_cmc34_interpolates_and_succeeds(tmp_path
     assert done.returncode == 0, done.stderr
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert report["side"] == "left" and report["cmc34"] == "interpolate"
+
+
+def test_an_arm_mapping_file_chooses_the_model_output_components(simulated, tmp_path):
+    mapping = tmp_path / "arm.json"
+    mapping.write_text(json.dumps({"elbow_flexion": ["WristAngles", "Z"]}))
+    out = tmp_path / "out"
+    done = run(
+        "process",
+        "--ref1",
+        str(simulated / "ref1.csv"),
+        "--ref2",
+        str(simulated / "ref2.csv"),
+        "--task",
+        str(simulated / "grasp.csv"),
+        "--out",
+        str(out),
+        "--arm-mapping",
+        str(mapping),
+    )
+    assert done.returncode == 0, done.stderr
+    columns, values = read_mot(out / "grasp.mot")
+    col = list(columns)
+    np.testing.assert_allclose(
+        values[:, col.index("elbow_flexion")], values[:, col.index("wrist_deviation")]
+    )
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"knee": ["KneeAngles", "X"]}))
+    done = run(
+        "process",
+        "--ref1",
+        str(simulated / "ref1.csv"),
+        "--ref2",
+        str(simulated / "ref2.csv"),
+        "--task",
+        str(simulated / "grasp.csv"),
+        "--out",
+        str(out),
+        "--arm-mapping",
+        str(bad),
+    )
+    assert done.returncode == 2 and "knee" in done.stderr

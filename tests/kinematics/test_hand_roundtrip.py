@@ -180,3 +180,25 @@ def test_with_a_low_pass_the_fill_flags_cover_the_frames_the_filter_spreads_the_
     assert flags[100 - reach : 105 + reach].all()
     assert flags.sum() == 5 + 2 * reach
     assert not table.filled[:, table.names.index("pip4_flexion")].any()
+
+
+def test_angles_do_not_change_when_the_files_give_positions_in_metres(tmp_path):
+    from kinematics.io import read_capture, write_vicon_csv
+
+    sim = simulate_session(seed=8)
+    read = {}
+    for role in ("ref1", "ref2", "task"):
+        capture = getattr(sim, role)
+        metres = _moved(capture, lambda v: v / 1000.0)
+        path = tmp_path / capture.source
+        write_vicon_csv(path, metres, decimals=9, newline="\n")
+        text = path.read_text()
+        head, sep, body = text.partition("Trajectories")
+        lines = body.split("\n")
+        assert set(lines[4].strip(",").split(",")) == {"mm"}  # the units row
+        lines[4] = lines[4].replace("mm", "m")
+        path.write_text(head + sep + "\n".join(lines))
+        read[role] = read_capture(path)
+        assert read[role].units == "m"
+    in_metres = pipeline.process_session(read["ref1"], read["ref2"], [read["task"]], OPTIONS)
+    np.testing.assert_allclose(in_metres.tasks[0].angles.values, _process(sim).values, atol=1e-4)
