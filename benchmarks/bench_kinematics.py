@@ -21,7 +21,8 @@ import pandas as pd
 from kinematics import pipeline
 from kinematics.frames import mirror
 from kinematics.hand import hand_angles
-from kinematics.simulate import simulate_session, write_session
+from kinematics.io import write_vicon_csv
+from kinematics.simulate import simulate_session
 
 
 def best_of(repeat: int, fn) -> float:
@@ -61,8 +62,12 @@ def main() -> None:
     print(f"angle computation: {t_angles * 1e3:.1f} ms, {n / t_angles:,.0f} frames/s")
 
     with tempfile.TemporaryDirectory() as tmp:
-        files = write_session(sim, Path(tmp) / "in")
-        task_file = files["task"]
+        # Nexus writes about six significant digits (-276.862, 44.1628): three decimals on
+        # millimetre positions is the closest fixed-decimal equivalent.
+        (Path(tmp) / "in").mkdir()
+        for capture in (sim.ref1, sim.ref2, sim.task):
+            write_vicon_csv(Path(tmp) / "in" / capture.source, capture, decimals=3)
+        task_file = Path(tmp) / "in" / sim.task.source
         skip = header_lines(task_file)
         t_pandas = best_of(args.repeat, lambda: pd.read_csv(task_file, skiprows=skip, header=None))
         size_mb = task_file.stat().st_size / 1e6

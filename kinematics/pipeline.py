@@ -341,8 +341,9 @@ def _task_result(
         frames=frames,
         time=(frames - capture.first_frame) / capture.rate_hz,
         names=names,
-        values=np.stack([columns[c] for c in names], axis=1),
-        filled=np.stack([fills[c] for c in names], axis=1),
+        # Column-major: each column is copied in one contiguous run (the transpose is a view).
+        values=np.stack([columns[c] for c in names]).T,
+        filled=np.stack([fills[c] for c in names]).T,
         mot_columns=mot,
     )
     singular = {j: int(s.sum()) for j, s in hand.singular.items() if s.any()}
