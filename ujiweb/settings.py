@@ -316,10 +316,49 @@ if env_bool("DJANGO_SECURE_PROXY_SSL", False):
     # Start small: browsers remember HSTS, a mistake locks users out for that long.
     SECURE_HSTS_SECONDS = env_int("DJANGO_HSTS_SECONDS", 0, minimum=0)
 
-# --- REST framework (the API arrives with a later change) ---------------------------------
+# --- REST framework: /api/v1/ -------------------------------------------------------------
+# https://www.django-rest-framework.org/api-guide/settings/
 
 REST_FRAMEWORK = {
-    "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
+    # Personal tokens for scripts; the browser's login works too (with its CSRF check).
+    "DEFAULT_AUTHENTICATION_CLASSES": [
+        "ujiweb.api.authentication.TokenAuthentication",
+        "rest_framework.authentication.SessionAuthentication",
+    ],
+    "DEFAULT_PERMISSION_CLASSES": ["rest_framework.permissions.IsAuthenticated"],
+    "DEFAULT_RENDERER_CLASSES": ["rest_framework.renderers.JSONRenderer"],
+    "DEFAULT_PARSER_CLASSES": [
+        "rest_framework.parsers.JSONParser",
+        "rest_framework.parsers.MultiPartParser",
+    ],
+    "DEFAULT_PAGINATION_CLASS": "ujiweb.api.pagination.Pagination",
+    "EXCEPTION_HANDLER": "ujiweb.api.errors.exception_handler",
+    "DEFAULT_SCHEMA_CLASS": "ujiweb.api.schema.AutoSchema",
+    "UNAUTHENTICATED_USER": "django.contrib.auth.models.AnonymousUser",
+}
+
+# https://drf-spectacular.readthedocs.io/en/latest/settings.html
+SPECTACULAR_SETTINGS = {
+    "TITLE": "UJI-Hand API",
+    "DESCRIPTION": (
+        "Labs, subjects, sessions, trials, processing runs and results of the UJI-Hand "
+        "database. Authenticate with a personal token (`Authorization: Token uji_...`, from "
+        "the API tokens page) or the browser's login. Errors are JSON: "
+        '`{"detail": "...", "problems": [{"field", "file", "message"}]}`.'
+    ),
+    "VERSION": "1",
+    "SERVE_INCLUDE_SCHEMA": False,
+    "SCHEMA_PATH_PREFIX": "/api/v1",
+    # Separate request and response components, so uploads appear as files.
+    "COMPONENT_SPLIT_REQUEST": True,
+    "ENUM_NAME_OVERRIDES": {
+        "VisibilityEnum": "ujiweb.sharing.models.Visibility",
+        "RunStatusEnum": "ujiweb.processing.models.RunStatus",
+    },
+    # Swagger UI and Redoc from drf-spectacular-sidecar, served from static (no CDN).
+    "SWAGGER_UI_DIST": "SIDECAR",
+    "SWAGGER_UI_FAVICON_HREF": "SIDECAR",
+    "REDOC_DIST": "SIDECAR",
 }
 
 LOGGING = {

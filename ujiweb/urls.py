@@ -1,4 +1,4 @@
-"""Root URLs: admin, file downloads (access-checked), and the pages at the root."""
+"""Root URLs: admin, file downloads (access-checked), the REST API, and the pages at the root."""
 
 import importlib.util
 
@@ -8,6 +8,7 @@ from django.urls import include, path
 urlpatterns = [
     path("admin/", admin.site.urls),
     path("files/", include("ujiweb.processing.urls")),
+    path("api/", include("ujiweb.api.urls")),
 ]
 
 # The pages; guarded only while that module is being written alongside this one.

@@ -172,6 +172,14 @@ def role_in(user, lab: Lab) -> str | None:
     return Membership.objects.filter(user=user, lab=lab).values_list("role", flat=True).first()
 
 
+def actions_of(role: str | None) -> list[str]:
+    """What a user whose role in an object's lab is ``role`` may do to an object they were
+    shown: a member's role decides; a non-member (``None``) reads it through sharing."""
+    if role is None:
+        return [Action.VIEW.value]
+    return [a.value for a in Action if role in ROLES_ALLOWED[a]]
+
+
 def may_create_lab(user) -> bool:
     """Labs are created by administrators (staff); their managers run them from there on."""
     return _signed_in(user) and user.is_staff

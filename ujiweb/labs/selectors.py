@@ -27,3 +27,10 @@ def members_of(user, lab: Lab) -> models.QuerySet[Membership]:
     """The memberships of ``lab`` (404 unless the user belongs to it)."""
     policy.require(user, Action.VIEW, lab)
     return lab.memberships.select_related("user").order_by("user__username")
+
+
+def roles_of(user) -> dict[int, str]:
+    """Lab pk -> the user's role, for every lab they belong to (one query)."""
+    if user is None or not user.is_authenticated:
+        return {}
+    return dict(Membership.objects.filter(user=user).values_list("lab_id", "role"))

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from django.contrib.auth import get_user_model
-from django.db import transaction
+from django.core.exceptions import PermissionDenied
+from django.db import IntegrityError, transaction
 from django.db.models import Q
 from django.utils.text import slugify
 
@@ -20,12 +21,53 @@ class InviteError(ValueError):
     """The person to add cannot be found, or is a member already; the message says which."""
 
 
+class LabNameTaken(ValueError):
+    """Lab names and slugs are unique in the database."""
+
+
 def create_lab(*, name: str, slug: str | None = None, creator=None) -> Lab:
-    """Create a lab; ``creator`` (when given) becomes its manager."""
-    with transaction.atomic():
-        lab = Lab.objects.create(name=name.strip(), slug=slug or slugify(name)[:64])
-        if creator is not None:
-            Membership.objects.create(lab=lab, user=creator, role=Role.MANAGER)
+    """Create a lab; ``creator`` (when given) becomes its manager. No access check: for
+    administrators (the admin, commands); users go through :func:`open_lab`."""
+    name = name.strip()
+    slug = slug or slugify(name)[:64] or "lab"
+    if Lab.objects.filter(Q(name__iexact=name) | Q(slug=slug)).exists():
+        raise LabNameTaken(f"A lab named {name!r} (or with the short name {slug!r}) exists.")
+    try:
+        with transaction.atomic():
+            lab = Lab.objects.create(name=name, slug=slug)
+            if creator is not None:
+                Membership.objects.create(lab=lab, user=creator, role=Role.MANAGER)
+    except IntegrityError:  # created by someone else in the meantime
+        raise LabNameTaken(f"A lab named {name!r} exists.") from None
+    return lab
+
+
+def open_lab(*, user, name: str, slug: str | None = None) -> Lab:
+    """A lab created by ``user`` (who must be allowed to), with ``user`` as its manager."""
+    if not policy.may_create_lab(user):
+        raise PermissionDenied(
+            "Labs are created by the administrators; ask them to create yours and make you "
+            "its manager."
+        )
+    if not name.strip():
+        raise LabNameTaken("Give the lab a name.")
+    return create_lab(name=name, slug=slug, creator=user)
+
+
+def rename_lab(*, user, lab: Lab, name: str) -> Lab:
+    """Change the name of ``lab`` (its managers)."""
+    policy.require(user, policy.Action.MANAGE, lab)
+    name = name.strip()
+    if not name:
+        raise LabNameTaken("Give the lab a name.")
+    if Lab.objects.filter(name__iexact=name).exclude(pk=lab.pk).exists():
+        raise LabNameTaken(f"A lab named {name!r} exists.")
+    try:
+        with transaction.atomic():
+            lab.name = name
+            lab.save(update_fields=["name"])
+    except IntegrityError:
+        raise LabNameTaken(f"A lab named {name!r} exists.") from None
     return lab
 
 

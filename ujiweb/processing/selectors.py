@@ -35,6 +35,15 @@ def run_for(user, public_id, action: Action = Action.VIEW) -> ProcessingRun:
     )
 
 
+def runs_for(user) -> models.QuerySet[ProcessingRun]:
+    """Every run the user reads, newest first, with its session and result files loaded."""
+    return policy.scope(
+        user,
+        Action.VIEW,
+        ProcessingRun.objects.select_related("session__subject__lab", "report", "model_file"),
+    ).order_by("-created_at")
+
+
 def latest_run(user, session: Session) -> ProcessingRun | None:
     """The newest run of ``session`` whatever its status."""
     return runs_of(user, session).first()
@@ -49,6 +58,20 @@ def with_latest_run(sessions: models.QuerySet[Session]) -> models.QuerySet[Sessi
         run_status=models.Subquery(newest.values("status")[:1]),
         run_progress=models.Subquery(newest.values("progress")[:1]),
         run_stage=models.Subquery(newest.values("stage")[:1]),
+    )
+
+
+def with_latest_result(trials: models.QuerySet[Trial]) -> models.QuerySet[Trial]:
+    """``trials`` (already scoped by a selector) annotated with their newest succeeded
+    result's ``result_id``, ``result_run_id``, ``result_n_frames`` and ``result_rate_hz``."""
+    newest = TrialResult.objects.filter(
+        trial=models.OuterRef("pk"), run__status=RunStatus.SUCCEEDED
+    ).order_by("-run__created_at")
+    return trials.annotate(
+        result_id=models.Subquery(newest.values("public_id")[:1]),
+        result_run_id=models.Subquery(newest.values("run__public_id")[:1]),
+        result_n_frames=models.Subquery(newest.values("n_frames")[:1]),
+        result_rate_hz=models.Subquery(newest.values("rate_hz")[:1]),
     )
 
 

@@ -45,3 +45,14 @@ def describe(session) -> str:
         )
         text += f"; visible to {to} from {session.embargo_until:%Y-%m-%d}"
     return text
+
+
+def labs_by_id(ids) -> tuple[list[Lab], list]:
+    """``(labs, unknown ids)`` for lab public ids sent by a client (the lab directory)."""
+    found = list(Lab.objects.filter(public_id__in=list(ids)))
+    known = {lab.public_id for lab in found}
+    return found, [i for i in ids if i not in known]
+
+
+def consortium_by_id(public_id) -> Consortium | None:
+    return Consortium.objects.filter(public_id=public_id).first()

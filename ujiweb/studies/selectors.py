@@ -16,11 +16,17 @@ from ujiweb.studies.models import Session, StoredFile, Subject, Trial
 
 
 def subjects_for(user, *, lab: Lab | None = None) -> models.QuerySet[Subject]:
-    """Subjects of the user's labs (of ``lab`` only, when given), by code."""
+    """Subjects the user reads (of ``lab`` only, when given), by lab and code.
+
+    Besides their own labs' subjects, those with a session shared with the user.
+    """
     qs = policy.scope(user, Action.VIEW, Subject.objects.select_related("lab"))
     if lab is not None:
         qs = qs.filter(lab=lab)
-    return qs.annotate(n_sessions=models.Count("sessions")).order_by("lab__name", "code")
+    # Count only the sessions the user reads: how many a shared subject has is data too.
+    readable = policy.scope(user, Action.VIEW, Session.objects.all()).values("pk")
+    n_sessions = models.Count("sessions", filter=models.Q(sessions__in=readable))
+    return qs.annotate(n_sessions=n_sessions).order_by("lab__name", "code")
 
 
 def subject_for(user, public_id, action: Action = Action.VIEW) -> Subject:
@@ -32,7 +38,8 @@ def subject_for(user, public_id, action: Action = Action.VIEW) -> Subject:
 def sessions_for(
     user, *, lab: Lab | None = None, subject: Subject | None = None
 ) -> models.QuerySet[Session]:
-    """Sessions of the user's labs, newest first, with their subject and trial count."""
+    """Sessions the user reads (their labs' and those shared with them), newest first, with
+    their subject and trial count."""
     qs = policy.scope(user, Action.VIEW, Session.objects.select_related("subject__lab"))
     if lab is not None:
         qs = qs.filter(subject__lab=lab)
@@ -68,6 +75,13 @@ def trials_of(user, session: Session) -> models.QuerySet[Trial]:
     """The trials of ``session`` in upload order, with their files."""
     policy.require(user, Action.VIEW, session)
     return session.trials.select_related("file").order_by("position")
+
+
+def trials_for(user) -> models.QuerySet[Trial]:
+    """Every trial the user reads, with its file, session, subject and lab loaded."""
+    return policy.scope(
+        user, Action.VIEW, Trial.objects.select_related("file", "session__subject__lab")
+    )
 
 
 def trial_for(user, public_id, action: Action = Action.VIEW) -> Trial:

@@ -44,6 +44,7 @@ from ujiweb.studies.models import (
 log = logging.getLogger(__name__)
 
 DEFAULT_OPTIONS = ProcessOptions()
+MAX_NAME_LENGTH = 255  # StoredFile.original_name
 
 
 # --- Inputs and problems --------------------------------------------------------------------
@@ -275,6 +276,16 @@ def _check(
     for key, upload in uploads.items():
         staged = files.stage(upload, directory, prefix=key.replace(".", "-"))
         out.staged[key] = staged
+        if len(staged.name) > MAX_NAME_LENGTH:
+            out.problems.append(
+                UploadProblem(
+                    key,
+                    staged.name[:80] + "…",
+                    f"The file name is {len(staged.name)} characters long; rename the file to "
+                    f"at most {MAX_NAME_LENGTH} characters.",
+                )
+            )
+            continue
         if staged.size == 0:
             out.problems.append(UploadProblem(key, staged.name, f"{staged.name} is empty."))
             continue

@@ -1,0 +1,54 @@
+"""``Authorization: Token <token>`` (or ``Bearer <token>``) for the API, next to the
+browser's session login.
+
+A request with a token header is judged by the token alone: a wrong or revoked token is a
+401 even when a session cookie comes with it, so a script never acts as whoever happens to
+be logged in to the browser.
+"""
+
+from __future__ import annotations
+
+from drf_spectacular.extensions import OpenApiAuthenticationExtension
+from rest_framework import authentication, exceptions
+
+from ujiweb.api import services
+
+KEYWORDS = (b"token", b"bearer")
+
+
+class TokenAuthentication(authentication.BaseAuthentication):
+    def authenticate(self, request):
+        parts = authentication.get_authorization_header(request).split()
+        if not parts or parts[0].lower() not in KEYWORDS:
+            return None
+        if len(parts) != 2:
+            raise exceptions.AuthenticationFailed(
+                "Send the token as one header: 'Authorization: Token <your token>'."
+            )
+        try:
+            key = parts[1].decode("ascii")
+        except UnicodeDecodeError:
+            key = ""
+        found = services.authenticate(key)
+        if found is None:
+            raise exceptions.AuthenticationFailed(
+                "This token is not valid or was revoked. Create a new one on the API tokens "
+                "page (your user name, top right, in the browser)."
+            )
+        return found
+
+    def authenticate_header(self, request) -> str:
+        return 'Token realm="api"'
+
+
+class TokenScheme(OpenApiAuthenticationExtension):
+    target_class = TokenAuthentication
+    name = "tokenAuth"
+
+    def get_security_definition(self, auto_schema):
+        return {
+            "type": "apiKey",
+            "in": "header",
+            "name": "Authorization",
+            "description": "A personal token from the API tokens page: `Token uji_...`.",
+        }

@@ -1,0 +1,396 @@
+"""What the API returns: labs, subjects, sessions, trials, runs, files, summaries, errors.
+
+Objects are named by their public id (``id``, a UUID) everywhere; sequential keys never
+leave the database. Lists are built from querysets the selectors scoped and annotated, so
+these serializers read attributes only (no queries per row beyond what the view prefetched).
+The requesting user's role in each object's lab comes from ``context["roles"]`` (lab pk ->
+role), and what that role allows from the policy.
+"""
+
+from __future__ import annotations
+
+from django.urls import reverse
+from drf_spectacular.utils import extend_schema_field
+from rest_framework import serializers
+
+from ujiweb.labs import policy
+from ujiweb.labs.models import Lab
+from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus
+from ujiweb.studies.models import FEIX_GRASPS, Session, StoredFile, Subject, Trial
+
+
+class Problem(serializers.Serializer):
+    field = serializers.CharField(help_text="The request field, e.g. ref1, trials.0, date.")
+    file = serializers.CharField(help_text="The uploaded file's name, when it is about a file.")
+    message = serializers.CharField()
+
+
+class Error(serializers.Serializer):
+    detail = serializers.CharField(help_text="What went wrong, in one sentence.")
+    problems = Problem(many=True)
+
+
+def _absolute(context, path: str) -> str:
+    request = context.get("request")
+    return request.build_absolute_uri(path) if request is not None else path
+
+
+class Ref(serializers.Serializer):
+    id = serializers.UUIDField(source="public_id")
+    name = serializers.CharField()
+
+
+class SubjectRef(serializers.Serializer):
+    id = serializers.UUIDField(source="public_id")
+    code = serializers.CharField()
+
+
+class Permissions(serializers.Serializer):
+    """What the requesting user may do to the object, by their role in its lab."""
+
+    role = serializers.CharField(allow_null=True, help_text="Your role in the owning lab.")
+    may = serializers.ListField(
+        child=serializers.ChoiceField(choices=[a.value for a in policy.Action]),
+        help_text="Actions allowed: view, contribute, share, delete, manage.",
+    )
+
+
+def _permissions(context, lab_id: int) -> dict:
+    role = context.get("roles", {}).get(lab_id)
+    return {"role": role, "may": policy.actions_of(role)}
+
+
+class FileSerializer(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    name = serializers.CharField(source="original_name")
+    download = serializers.SerializerMethodField()
+    summary = serializers.JSONField(
+        source="parse_summary", help_text="What the reader found in an upload (format, rate...)."
+    )
+
+    class Meta:
+        model = StoredFile
+        fields = ["id", "name", "kind", "size", "sha256", "content_type", "summary", "download"]
+
+    def get_download(self, obj: StoredFile) -> str:
+        return _absolute(self.context, reverse("api:file-detail", args=[obj.public_id]))
+
+
+class LabSerializer(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    permissions = serializers.SerializerMethodField()
+
+    class Meta:
+        model = Lab
+        fields = ["id", "name", "slug", "created_at", "permissions"]
+
+    @extend_schema_field(Permissions)
+    def get_permissions(self, obj: Lab) -> dict:
+        return _permissions(self.context, obj.pk)
+
+
+class SubjectSerializer(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    lab = Ref()
+    n_sessions = serializers.IntegerField(help_text="Sessions you may read.")
+    permissions = serializers.SerializerMethodField()
+
+    class Meta:
+        model = Subject
+        fields = [
+            "id",
+            "lab",
+            "code",
+            "sex",
+            "birth_year",
+            "age_years",
+            "handedness",
+            "hand_length_mm",
+            "hand_breadth_mm",
+            "notes",
+            "n_sessions",
+            "created_at",
+            "permissions",
+        ]
+
+    @extend_schema_field(Permissions)
+    def get_permissions(self, obj: Subject) -> dict:
+        return _permissions(self.context, obj.lab_id)
+
+
+class Sharing(serializers.Serializer):
+    visibility = serializers.CharField()
+    shared_with = Ref(many=True)
+    consortium = Ref(allow_null=True)
+    embargo_until = serializers.DateField(allow_null=True)
+    release_to = serializers.CharField(allow_null=True)
+
+
+class Options(serializers.Serializer):
+    side = serializers.CharField()
+    cmc34 = serializers.CharField()
+    max_gap = serializers.IntegerField()
+    lowpass_hz = serializers.FloatField(allow_null=True)
+    profile = serializers.CharField()
+
+
+class RunBrief(serializers.Serializer):
+    id = serializers.UUIDField()
+    status = serializers.ChoiceField(choices=RunStatus.choices)
+    progress = serializers.FloatField()
+    stage = serializers.CharField()
+
+
+class TrialBrief(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    file = FileSerializer()
+
+    class Meta:
+        model = Trial
+        fields = ["id", "position", "label", "grasp_type", "object_name", "repetition", "file"]
+
+
+class SessionSerializer(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    lab = serializers.SerializerMethodField()
+    subject = SubjectRef()
+    options = serializers.SerializerMethodField()
+    sharing = serializers.SerializerMethodField()
+    n_trials = serializers.IntegerField()
+    latest_run = serializers.SerializerMethodField()
+    permissions = serializers.SerializerMethodField()
+
+    class Meta:
+        model = Session
+        fields = [
+            "id",
+            "lab",
+            "subject",
+            "date",
+            "protocol",
+            "notes",
+            "options",
+            "sharing",
+            "n_trials",
+            "latest_run",
+            "created_at",
+            "permissions",
+        ]
+
+    @extend_schema_field(Ref)
+    def get_lab(self, obj: Session) -> dict:
+        return Ref(obj.subject.lab).data
+
+    @extend_schema_field(Options)
+    def get_options(self, obj: Session) -> dict:
+        return {
+            "side": obj.side,
+            "cmc34": obj.cmc34,
+            "max_gap": obj.max_gap,
+            "lowpass_hz": obj.lowpass_hz,
+            "profile": obj.profile,
+        }
+
+    @extend_schema_field(Sharing)
+    def get_sharing(self, obj: Session) -> dict:
+        return {
+            "visibility": obj.visibility,
+            "shared_with": Ref(obj.shared_with.all(), many=True).data,
+            "consortium": Ref(obj.consortium).data if obj.consortium_id else None,
+            "embargo_until": obj.embargo_until,
+            "release_to": obj.release_to or None,
+        }
+
+    @extend_schema_field(RunBrief(allow_null=True))
+    def get_latest_run(self, obj: Session) -> dict | None:
+        if getattr(obj, "run_id", None) is None:
+            return None
+        return {
+            "id": obj.run_id,
+            "status": obj.run_status,
+            "progress": obj.run_progress,
+            "stage": obj.run_stage,
+        }
+
+    @extend_schema_field(Permissions)
+    def get_permissions(self, obj: Session) -> dict:
+        return _permissions(self.context, obj.subject.lab_id)
+
+
+class SessionDetailSerializer(SessionSerializer):
+    ref1 = FileSerializer()
+    ref2 = FileSerializer()
+    trials = serializers.SerializerMethodField()
+
+    class Meta(SessionSerializer.Meta):
+        fields = SessionSerializer.Meta.fields + ["ref1", "ref2", "trials"]
+
+    @extend_schema_field(TrialBrief(many=True))
+    def get_trials(self, obj: Session) -> list:
+        return TrialBrief(self.context["trials"], many=True, context=self.context).data
+
+
+class ResultBrief(serializers.Serializer):
+    id = serializers.UUIDField()
+    run = serializers.UUIDField()
+    n_frames = serializers.IntegerField()
+    rate_hz = serializers.FloatField()
+
+
+class TrialSerializer(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    session = serializers.UUIDField(source="session.public_id")
+    subject = SubjectRef(source="session.subject")
+    lab = Ref(source="session.subject.lab")
+    grasp_name = serializers.SerializerMethodField()
+    file = FileSerializer()
+    result = serializers.SerializerMethodField(help_text="The newest succeeded run's result.")
+
+    class Meta:
+        model = Trial
+        fields = [
+            "id",
+            "session",
+            "subject",
+            "lab",
+            "position",
+            "label",
+            "grasp_type",
+            "grasp_name",
+            "object_name",
+            "repetition",
+            "event_frame",
+            "file",
+            "result",
+        ]
+
+    def get_grasp_name(self, obj: Trial) -> str | None:
+        return FEIX_GRASPS.get(obj.grasp_type)
+
+    @extend_schema_field(ResultBrief(allow_null=True))
+    def get_result(self, obj: Trial) -> dict | None:
+        if getattr(obj, "result_id", None) is None:
+            return None
+        return {
+            "id": obj.result_id,
+            "run": obj.result_run_id,
+            "n_frames": obj.result_n_frames,
+            "rate_hz": obj.result_rate_hz,
+        }
+
+
+class TrialResultBrief(serializers.Serializer):
+    id = serializers.UUIDField(source="public_id")
+    trial = serializers.UUIDField(source="trial.public_id")
+    name = serializers.CharField()
+    n_frames = serializers.IntegerField()
+    rate_hz = serializers.FloatField()
+    first_frame = serializers.IntegerField()
+
+
+class RunSerializer(serializers.ModelSerializer):
+    id = serializers.UUIDField(source="public_id", read_only=True)
+    session = serializers.UUIDField(source="session.public_id")
+    finished = serializers.SerializerMethodField()
+    model = FileSerializer(source="model_file", allow_null=True)
+    report = FileSerializer(allow_null=True)
+
+    class Meta:
+        model = ProcessingRun
+        fields = [
+            "id",
+            "session",
+            "status",
+            "progress",
+            "stage",
+            "error",
+            "attempts",
+            "finished",
+            "parameters",
+            "code_version",
+            "input_checksums",
+            "timings",
+            "created_at",
+            "started_at",
+            "finished_at",
+            "model",
+            "report",
+        ]
+
+    def get_finished(self, obj: ProcessingRun) -> bool:
+        return obj.status in (RunStatus.SUCCEEDED, RunStatus.FAILED)
+
+
+class RunDetailSerializer(RunSerializer):
+    results = serializers.SerializerMethodField()
+
+    class Meta(RunSerializer.Meta):
+        fields = RunSerializer.Meta.fields + ["results"]
+
+    @extend_schema_field(TrialResultBrief(many=True))
+    def get_results(self, obj: ProcessingRun) -> list:
+        return TrialResultBrief(self.context["results"], many=True).data
+
+
+class SummarySerializer(serializers.ModelSerializer):
+    class Meta:
+        model = AngleSummary
+        fields = [
+            "angle",
+            "group",
+            "minimum",
+            "maximum",
+            "mean",
+            "range_of_motion",
+            "event_frame",
+            "value_at_event",
+            "n_valid",
+            "n_filled",
+        ]
+
+
+class TrialSummary(serializers.Serializer):
+    result = serializers.UUIDField()
+    trial = serializers.UUIDField()
+    run = serializers.UUIDField()
+    n_frames = serializers.IntegerField()
+    rate_hz = serializers.FloatField()
+    angles = SummarySerializer(many=True)
+
+
+class AngleSeries(serializers.Serializer):
+    values = serializers.ListField(
+        child=serializers.FloatField(allow_null=True), help_text="Degrees; null when missing."
+    )
+    filled = serializers.ListField(
+        child=serializers.BooleanField(), help_text="True where a gap-filled marker was used."
+    )
+
+
+class AngleTimeSeries(serializers.Serializer):
+    """The schema of the angle export (the body itself is built by ``api.timeseries``)."""
+
+    result = serializers.UUIDField()
+    trial = serializers.UUIDField()
+    run = serializers.UUIDField()
+    rate_hz = serializers.FloatField()
+    first_frame = serializers.IntegerField()
+    n_frames = serializers.IntegerField()
+    frames = serializers.ListField(child=serializers.IntegerField())
+    time = serializers.ListField(child=serializers.FloatField(), help_text="Seconds.")
+    angles = serializers.DictField(child=AngleSeries())
+
+
+class DeletionSerializer(serializers.Serializer):
+    detail = serializers.CharField()
+    sessions = serializers.IntegerField()
+    trials = serializers.IntegerField()
+    runs = serializers.IntegerField()
+    results = serializers.IntegerField()
+    files = serializers.IntegerField()
+    bytes = serializers.IntegerField()
+
+
+class MeSerializer(serializers.Serializer):
+    username = serializers.CharField()
+    labs = LabSerializer(many=True)

@@ -1,0 +1,27 @@
+"""``/api/v1/`` (namespace ``api``), the schema at ``/api/schema/`` and its docs."""
+
+from django.urls import include, path, re_path
+from drf_spectacular.views import SpectacularAPIView, SpectacularRedocView, SpectacularSwaggerView
+from rest_framework.routers import SimpleRouter
+
+from ujiweb.api.errors import not_found
+from ujiweb.api.views import labs, runs, sessions, subjects, trials
+
+router = SimpleRouter()
+router.register("labs", labs.LabViewSet, basename="lab")
+router.register("subjects", subjects.SubjectViewSet, basename="subject")
+router.register("sessions", sessions.SessionViewSet, basename="session")
+router.register("trials", trials.TrialViewSet, basename="trial")
+router.register("runs", runs.RunViewSet, basename="run")
+router.register("files", runs.FileViewSet, basename="file")
+
+app_name = "api"
+
+urlpatterns = [
+    path("v1/me/", labs.MeView.as_view(), name="me"),
+    path("v1/", include(router.urls)),
+    path("schema/", SpectacularAPIView.as_view(), name="schema"),
+    path("docs/", SpectacularSwaggerView.as_view(url_name="api:schema"), name="docs"),
+    path("redoc/", SpectacularRedocView.as_view(url_name="api:schema"), name="redoc"),
+    re_path(r"^(?P<path>.*)$", not_found),
+]

@@ -1,0 +1,207 @@
+"""Trials and their results: the angle time series (JSON or CSV), summaries, .mot and .trc."""
+
+from __future__ import annotations
+
+from django.http import Http404, HttpResponse
+from drf_spectacular.types import OpenApiTypes
+from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
+from rest_framework import status
+from rest_framework.decorators import action
+from rest_framework.exceptions import ValidationError
+from rest_framework.renderers import JSONRenderer
+from rest_framework.response import Response
+
+from ujiweb.api import inputs, timeseries
+from ujiweb.api.serializers import AngleTimeSeries, TrialSerializer, TrialSummary
+from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, CSVRenderer, file_response
+from ujiweb.api.views.labs import _valid
+from ujiweb.audit import services as audit
+from ujiweb.labs.policy import Action
+from ujiweb.processing import selectors as processing
+from ujiweb.processing.models import TrialResult
+from ujiweb.studies import selectors, services
+from ujiweb.studies.models import FEIX_GRASPS
+
+FILTERS = [
+    OpenApiParameter("lab", OpenApiTypes.UUID, description="Only this lab's trials (its id)."),
+    OpenApiParameter(
+        "session", OpenApiTypes.UUID, description="Only this session's trials (its id)."
+    ),
+    OpenApiParameter(
+        "subject", OpenApiTypes.UUID, description="Only this subject's trials (its id)."
+    ),
+    OpenApiParameter("grasp_type", int, description=f"Feix number, 1 to {len(FEIX_GRASPS)}."),
+    OpenApiParameter("label", str, description="Task label (exact, any case)."),
+    OpenApiParameter("object_name", str, description="Object (exact, any case)."),
+    OpenApiParameter("repetition", int),
+    OpenApiParameter("processed", bool, description="true: only trials with results."),
+]
+RUN = OpenApiParameter(
+    "run",
+    OpenApiTypes.UUID,
+    description="The run whose result to use (its id); default: the newest "
+    "succeeded run with a result for the trial.",
+)
+ANGLES = OpenApiParameter(
+    "angles",
+    str,
+    description="Comma-separated angle names (default: every angle), e.g. "
+    "mcp2_flexion,pip2_flexion.",
+)
+FORMAT = OpenApiParameter("format", str, enum=["json", "csv"], description="Default json.")
+TEXT = {(200, "text/plain"): OpenApiTypes.BINARY}
+
+
+@extend_schema_view(
+    list=extend_schema(summary="Trials you may read", parameters=FILTERS),
+    retrieve=extend_schema(summary="One trial with its newest result"),
+    create=extend_schema(
+        summary="Add a task file to a session (contributors)",
+        description="Checked with the session's Ref1, Ref2 and tasks as by the upload page; "
+        "with reprocess (the default) the session is queued again.",
+        request={"multipart/form-data": inputs.TrialCreate},
+        responses={201: TrialSerializer},
+    ),
+    partial_update=extend_schema(
+        summary="Change a trial's labels or event frame (contributors)",
+        request={"application/json": inputs.TrialUpdate},
+    ),
+)
+class TrialViewSet(ApiViewSet):
+    """Task trials and their results: the angle time series (JSON or CSV, with the fill
+    flags), per-angle summaries, the .mot and .trc files. Results come from the newest
+    succeeded run unless ?run= names another."""
+
+    serializer_class = TrialSerializer
+    http_method_names = ["get", "post", "patch", "head", "options"]
+
+    def get_queryset(self):
+        return processing.with_latest_result(selectors.trials_for(self.request.user))
+
+    def list(self, request):
+        p = self.params()
+        qs = self.get_queryset()
+        if (lab := p.uuid("lab")) is not None:
+            qs = qs.filter(session__subject__lab__public_id=lab)
+        if (session := p.uuid("session")) is not None:
+            qs = qs.filter(session__public_id=session)
+        if (subject := p.uuid("subject")) is not None:
+            qs = qs.filter(session__subject__public_id=subject)
+        if (grasp := p.integer("grasp_type", 1, len(FEIX_GRASPS))) is not None:
+            qs = qs.filter(grasp_type=grasp)
+        if (label := p.text("label")) is not None:
+            qs = qs.filter(label__iexact=label)
+        if (obj := p.text("object_name")) is not None:
+            qs = qs.filter(object_name__iexact=obj)
+        if (rep := p.integer("repetition", 1, 32767)) is not None:
+            qs = qs.filter(repetition=rep)
+        if (processed := p.boolean("processed")) is not None:
+            qs = qs.filter(result_id__isnull=not processed)
+        return self.page(qs.order_by("-session__date", "session_id", "position"), TrialSerializer)
+
+    def _one(self, trial) -> dict:
+        annotated = self.get_queryset().get(pk=trial.pk)
+        return TrialSerializer(annotated, context=self.get_serializer_context()).data
+
+    def retrieve(self, request, id):
+        return Response(self._one(selectors.trial_for(request.user, id)))
+
+    def create(self, request):
+        parsed = inputs.TrialCreate(data=request.data)
+        parsed.is_valid(raise_exception=True)
+        d = parsed.validated_data
+        session = selectors.session_for(request.user, d["session"], Action.CONTRIBUTE)
+        trial, _ = services.add_trial(
+            user=request.user,
+            session=session,
+            upload=inputs.trial_upload(d["file"], d),
+            reprocess=d["reprocess"],
+        )
+        return Response(self._one(trial), status=status.HTTP_201_CREATED)
+
+    def partial_update(self, request, id):
+        trial = selectors.trial_for(request.user, id, Action.CONTRIBUTE)
+        changes = _valid(inputs.TrialUpdate, request.data)
+        services.update_trial(user=request.user, trial=trial, **changes)
+        return Response(self._one(trial))
+
+    def _result(self, request, id) -> TrialResult:
+        trial = selectors.trial_for(request.user, id)
+        result = processing.result_of_trial(request.user, trial, self.params().uuid("run"))
+        if result is None:
+            raise Http404(
+                "This trial has no results yet: no run of its session has succeeded. Its "
+                "session's latest_run says how far processing is."
+            )
+        return result
+
+    @extend_schema(
+        summary="The trial's angle time series, JSON or CSV, with fill flags",
+        parameters=[ANGLES, RUN, FORMAT],
+        responses={200: AngleTimeSeries, (200, "text/csv"): OpenApiTypes.STR},
+    )
+    @action(detail=True, methods=["get"], renderer_classes=[JSONRenderer, CSVRenderer])
+    def angles(self, request, id):
+        result = self._result(request, id)
+        names = self.params().words("angles")
+        try:
+            columns = processing.angle_columns(request.user, result, names)
+        except KeyError as unknown:
+            raise ValidationError(
+                {
+                    "angles": [
+                        f"This trial has no angle {unknown.args[0]!r}; the summary lists the names."
+                    ]
+                }
+            ) from None
+        fmt = request.accepted_renderer.format
+        audit.angles_exported(request.user, result, names=list(columns.names), fmt=fmt, via="api")
+        if fmt == "csv":
+            response = HttpResponse(timeseries.angles_csv(columns), content_type="text/csv")
+            response["Content-Disposition"] = f'attachment; filename="{result.name}_angles.csv"'
+            return response
+        meta = {
+            "result": str(result.public_id),
+            "trial": str(result.trial.public_id),
+            "run": str(result.run.public_id),
+        }
+        return HttpResponse(timeseries.angles_json(columns, meta), content_type="application/json")
+
+    @extend_schema(
+        summary="Summary statistics of each angle of the trial",
+        parameters=[RUN],
+        responses={200: TrialSummary},
+    )
+    @action(detail=True, methods=["get"])
+    def summary(self, request, id):
+        result = self._result(request, id)
+        return Response(
+            TrialSummary(
+                {
+                    "result": result.public_id,
+                    "trial": result.trial.public_id,
+                    "run": result.run.public_id,
+                    "n_frames": result.n_frames,
+                    "rate_hz": result.rate_hz,
+                    "angles": processing.summaries_of(request.user, result),
+                }
+            ).data
+        )
+
+    @extend_schema(
+        summary="The OpenSim motion (.mot) of the trial", parameters=[RUN], responses=TEXT
+    )
+    @action(detail=True, methods=["get"], **DOWNLOAD)
+    def mot(self, request, id):
+        return self._file(request, id, "mot", "OpenSim motion")
+
+    @extend_schema(summary="The markers (.trc) of the trial", parameters=[RUN], responses=TEXT)
+    @action(detail=True, methods=["get"], **DOWNLOAD)
+    def trc(self, request, id):
+        return self._file(request, id, "trc", "marker file")
+
+    def _file(self, request, id, kind: str, what: str):
+        stored = getattr(self._result(request, id), kind)
+        if stored is None:
+            raise Http404(f"This result has no {what}.")
+        return file_response(request, stored, content_type="text/plain")
