@@ -76,6 +76,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         omit_cmc34=args.omit_cmc34,
         noise_mm=args.noise,
         duration_s=args.duration,
+        axial=not args.no_axial,
     )
     for path in write_session(sim, args.out).values():
         print(path)
@@ -135,6 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omit-cmc34", action="store_true", help="leave out CMC3 and CMC4")
     p.add_argument("--noise", type=float, default=0.0, metavar="MM", help="marker noise SD")
     p.add_argument("--duration", type=float, default=3.0, metavar="S", help="task length")
+    p.add_argument(
+        "--no-axial",
+        action="store_true",
+        help="no axial rotation at any joint (what the OpenSim model can play exactly)",
+    )
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser(

@@ -199,3 +199,23 @@ def test_an_arm_mapping_file_chooses_the_model_output_components(simulated, tmp_
         str(bad),
     )
     assert done.returncode == 2 and "knee" in done.stderr
+
+
+def test_a_simulated_session_without_axial_rotation_passes_validate_opensim(tmp_path):
+    sim, out = tmp_path / "sim", tmp_path / "out"
+    assert run("simulate", "--out", str(sim), "--no-axial", "--seed", "5").returncode == 0
+    done = run(
+        "process",
+        "--ref1",
+        str(sim / "ref1.csv"),
+        "--ref2",
+        str(sim / "ref2.csv"),
+        "--task",
+        str(sim / "grasp.csv"),
+        "--out",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    done = run("validate-opensim", str(out))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "grasp" in done.stdout and "RMS 0.00" in done.stdout
