@@ -12,9 +12,17 @@ from __future__ import annotations
 
 import logging
 
-from django.core.exceptions import PermissionDenied
+from django.conf import settings
+from django.core.exceptions import (
+    PermissionDenied,
+    RequestDataTooBig,
+    SuspiciousOperation,
+    TooManyFieldsSent,
+    TooManyFilesSent,
+)
 from django.http import Http404, JsonResponse
 from django.urls import Resolver404, resolve
+from django.views.decorators.csrf import csrf_exempt
 from rest_framework import exceptions, status
 from rest_framework.renderers import JSONRenderer
 from rest_framework.response import Response
@@ -63,6 +71,24 @@ def exception_handler(exc, context):
         code, data = status.HTTP_422_UNPROCESSABLE_ENTITY, body(problems[0]["message"], problems)
     elif isinstance(exc, RunInProgress):
         code, data = status.HTTP_409_CONFLICT, body(str(exc))
+    elif isinstance(exc, RequestDataTooBig):
+        code, data = (
+            status.HTTP_413_REQUEST_ENTITY_TOO_LARGE,
+            body(
+                "The request's fields are too large; send the captures as files (multipart), "
+                "not as text fields."
+            ),
+        )
+    elif isinstance(exc, TooManyFilesSent | TooManyFieldsSent):
+        code, data = (
+            status.HTTP_400_BAD_REQUEST,
+            body(
+                f"Too many files or fields in one request (at most "
+                f"{settings.DATA_UPLOAD_MAX_NUMBER_FILES} files); split the upload."
+            ),
+        )
+    elif isinstance(exc, SuspiciousOperation):
+        code, data = status.HTTP_400_BAD_REQUEST, body("The request is malformed.")
     elif isinstance(exc, Http404):
         code, data = status.HTTP_404_NOT_FOUND, body(str(exc) or "Not found.")
     elif isinstance(exc, PermissionDenied):
@@ -109,6 +135,7 @@ def _where(request) -> str:
     return f"{request.method} {request.path}" if request is not None else "the API"
 
 
+@csrf_exempt  # an API address: answered with JSON whatever the method, like the endpoints
 def not_found(request, path: str = ""):
     """Any URL under /api/ that is no endpoint: a JSON 404 that says where the endpoints are."""
     detail = f"There is no API endpoint at {request.path}."

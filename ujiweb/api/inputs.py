@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from django.conf import settings
 from rest_framework import serializers
 
 from kinematics.pipeline import ProcessOptions
@@ -136,7 +137,7 @@ class SessionUpload(OptionFields):
         child=serializers.FileField(allow_empty_file=True),
         required=False,
         default=list,
-        max_length=200,
+        max_length=settings.DATA_UPLOAD_MAX_NUMBER_FILES - 2,
         help_text="The task files, in order (repeat the field once per file).",
     )
     trials = serializers.JSONField(

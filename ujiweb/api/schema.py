@@ -13,6 +13,7 @@ READ_ERRORS = {
 }
 WRITE_ERRORS = {
     "409": "The session is being processed, or the name is taken; try again later.",
+    "413": "The request is too large.",
     "415": "The body is not JSON or multipart as documented.",
     "422": "The upload or the settings were refused; problems lists each reason.",
 }
