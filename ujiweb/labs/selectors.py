@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from django.db import models
+from django.http import Http404
 
 from ujiweb.labs import policy
 from ujiweb.labs.models import Lab, Membership
@@ -34,3 +35,13 @@ def roles_of(user) -> dict[int, str]:
     if user is None or not user.is_authenticated:
         return {}
     return dict(Membership.objects.filter(user=user).values_list("lab_id", "role"))
+
+
+def member_named(user, lab: Lab, username: str):
+    """The member of ``lab`` whose username is ``username`` (404 unless the requesting user
+    belongs to the lab and the member does)."""
+    policy.require(user, Action.VIEW, lab)
+    membership = lab.memberships.select_related("user").filter(user__username=username).first()
+    if membership is None:
+        raise Http404(f"{username} is not a member of {lab.name}.")
+    return membership.user

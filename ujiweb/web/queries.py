@@ -14,9 +14,10 @@ from django.db.models import OuterRef, Subquery
 
 from ujiweb.labs import selectors as labs
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
+from ujiweb.labs.policy import ROLES_ALLOWED, Action
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.sharing import selectors as sharing
 from ujiweb.studies import selectors as studies
 from ujiweb.studies.models import Session, Subject, Trial
 from ujiweb.web import encoding, skeleton
@@ -40,6 +41,11 @@ class LabOverview:
     @property
     def n_sessions(self) -> int:
         return sum(len(s.sessions) for s in self.subjects)
+
+    @property
+    def can_manage(self) -> bool:
+        """Members, sharing and deletion (the policy's manager actions)."""
+        return self.role in ROLES_ALLOWED[Action.MANAGE]
 
 
 def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
@@ -77,6 +83,28 @@ def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
     ]
 
 
+#: The dashboard lists at most this many sessions shared with the user (the API lists all).
+SHARED_ON_DASHBOARD = 200
+
+
+def shared_with_me(user) -> list[Session]:
+    """Sessions of other labs the user reads through sharing, newest first, with their
+    newest run's status and first trial."""
+    sessions = (
+        processing.with_latest_run(studies.sessions_for(user))
+        .exclude(subject__lab__in=labs.labs_for(user))
+        .annotate(
+            first_trial=Subquery(
+                Trial.objects.filter(session=OuterRef("pk"))
+                .order_by("position")
+                .values("public_id")[:1]
+            )
+        )
+        .order_by("-date", "-created_at")
+    )
+    return list(sessions[:SHARED_ON_DASHBOARD])
+
+
 def upload_choices(user):
     """Labs the user may upload to, and their subjects (for the upload form)."""
     lab_qs = labs.labs_for(user, Action.CONTRIBUTE)
@@ -102,6 +130,17 @@ class SessionPage:
     report: dict | None
     can_contribute: bool
     earlier_runs: list[ProcessingRun] = field(default_factory=list)
+    role: str | None = None  # the user's role in the owning lab; None: read through sharing
+    sharing: str = ""  # who besides the lab reads the session, in words
+
+    @property
+    def is_member(self) -> bool:
+        return self.role is not None
+
+    @property
+    def can_manage(self) -> bool:
+        """Share and delete (the policy's manager actions)."""
+        return self.role in ROLES_ALLOWED[Action.SHARE]
 
     @property
     def inputs(self) -> list[tuple[str, object]]:
@@ -130,6 +169,8 @@ def session_page(user, session: Session) -> SessionPage:
         report=processing.run_report(user, shown) if shown is not None else None,
         can_contribute=session.subject.lab in labs.labs_for(user, Action.CONTRIBUTE),
         earlier_runs=runs[1:],
+        role=labs.role_in(user, session.subject.lab),
+        sharing=sharing.describe(session),
     )
 
 
@@ -150,6 +191,7 @@ class TrialPage:
     result: TrialResult | None
     summaries: list[AngleSummary]
     repetitions: list[TrialRow]  # trials of the session with the same task, this one included
+    is_member: bool = True  # of the owning lab; False: read through sharing
 
 
 def _same_task(t: Trial, other: Trial) -> bool:
@@ -171,7 +213,13 @@ def trial_page(user, trial: Trial) -> TrialPage:
         if t_result is not None:
             repetitions.append(TrialRow(t, t_result))
     repetitions.sort(key=lambda row: (row.trial.repetition, row.trial.position))
-    return TrialPage(trial=trial, result=result, summaries=summaries, repetitions=repetitions)
+    return TrialPage(
+        trial=trial,
+        result=result,
+        summaries=summaries,
+        repetitions=repetitions,
+        is_member=labs.role_in(user, trial.session.subject.lab) is not None,
+    )
 
 
 # --- binary data of the trial page ----------------------------------------------------------

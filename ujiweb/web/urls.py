@@ -1,7 +1,7 @@
 from django.contrib.auth import views as auth
 from django.urls import path
 
-from ujiweb.web.views import dashboard, sessions, trials, upload
+from ujiweb.web.views import dashboard, labs, manage, sessions, tokens, trials, upload
 
 app_name = "web"
 
@@ -10,6 +10,14 @@ urlpatterns = [
     path("accounts/login/", auth.LoginView.as_view(), name="login"),
     path("accounts/logout/", auth.LogoutView.as_view(), name="logout"),
     path("labs/<uuid:lab_id>/", dashboard.lab_dashboard, name="lab"),
+    path("labs/<uuid:lab_id>/members/", labs.lab_members, name="lab-members"),
+    path("labs/<uuid:lab_id>/members/invite/", labs.lab_invite, name="lab-invite"),
+    path("labs/<uuid:lab_id>/members/role/", labs.lab_member_role, name="lab-member-role"),
+    path("labs/<uuid:lab_id>/members/remove/", labs.lab_member_remove, name="lab-member-remove"),
+    path("labs/<uuid:lab_id>/activity/", labs.lab_activity, name="lab-activity"),
+    path("subjects/<uuid:subject_id>/delete/", manage.subject_delete, name="subject-delete"),
+    path("account/tokens/", tokens.tokens, name="tokens"),
+    path("account/tokens/<uuid:token_id>/revoke/", tokens.token_revoke, name="token-revoke"),
     path("upload/", upload.upload, name="upload"),
     path("sessions/<uuid:session_id>/", sessions.session_detail, name="session"),
     path("sessions/<uuid:session_id>/status.json", sessions.session_status, name="session-status"),
@@ -19,6 +27,8 @@ urlpatterns = [
         sessions.session_replace_file,
         name="session-replace",
     ),
+    path("sessions/<uuid:session_id>/sharing/", manage.session_sharing, name="session-sharing"),
+    path("sessions/<uuid:session_id>/delete/", manage.session_delete, name="session-delete"),
     path("trials/<uuid:trial_id>/", trials.trial_detail, name="trial"),
     path("results/<uuid:result_id>/angles.bin", trials.trial_angles, name="trial-angles"),
     path("results/<uuid:result_id>/markers.bin", trials.trial_markers, name="trial-markers"),

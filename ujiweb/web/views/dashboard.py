@@ -13,7 +13,11 @@ from ujiweb.web import queries
 @require_GET
 @login_required
 def dashboard(request):
-    return render(request, "web/dashboard.html", {"labs": queries.dashboard(request.user)})
+    return render(
+        request,
+        "web/dashboard.html",
+        {"labs": queries.dashboard(request.user), "shared": queries.shared_with_me(request.user)},
+    )
 
 
 @require_GET
