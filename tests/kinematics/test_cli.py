@@ -22,6 +22,21 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]
     )
 
 
+def process(ref1: Path, ref2: Path, task: Path, out: Path, *extra: str):
+    return run(
+        "process",
+        "--ref1",
+        str(ref1),
+        "--ref2",
+        str(ref2),
+        "--task",
+        str(task),
+        "--out",
+        str(out),
+        *extra,
+    )
+
+
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sim")
@@ -37,17 +52,7 @@ def test_simulate_writes_a_session_with_its_true_angles(simulated):
 
 def test_process_writes_mot_angles_trc_and_report_that_match_the_truth(simulated, tmp_path):
     out = tmp_path / "out"
-    done = run(
-        "process",
-        "--ref1",
-        str(simulated / "ref1.csv"),
-        "--ref2",
-        str(simulated / "ref2.csv"),
-        "--task",
-        str(simulated / "grasp.csv"),
-        "--out",
-        str(out),
-    )
+    done = process(simulated / "ref1.csv", simulated / "ref2.csv", simulated / "grasp.csv", out)
     assert done.returncode == 0, done.stderr
     assert {"grasp.mot", "grasp_angles.csv", "grasp.trc", "report.json"} <= {
         p.name for p in out.iterdir()
@@ -73,17 +78,7 @@ def test_process_with_a_missing_required_marker_exits_2_with_one_line_naming_it(
     lines[names_row] = lines[names_row].replace(":CMC2", ":XYZ2")
     broken = tmp_path / "ref1.csv"
     broken.write_text("\n".join(lines) + "\n")
-    done = run(
-        "process",
-        "--ref1",
-        str(broken),
-        "--ref2",
-        str(simulated / "ref2.csv"),
-        "--task",
-        str(simulated / "grasp.csv"),
-        "--out",
-        str(tmp_path / "o"),
-    )
+    done = process(broken, simulated / "ref2.csv", simulated / "grasp.csv", tmp_path / "o")
     assert done.returncode == 2
     assert len(done.stderr.strip().splitlines()) == 1
     assert "ref1.csv" in done.stderr and "CMC2" in done.stderr
@@ -94,17 +89,7 @@ def test_process_with_a_missing_required_marker_exits_2_with_one_line_naming_it(
 def test_unreadable_files_exit_2_naming_the_file(simulated, tmp_path, content):
     bad = tmp_path / "task.csv"
     bad.write_bytes(content)
-    done = run(
-        "process",
-        "--ref1",
-        str(simulated / "ref1.csv"),
-        "--ref2",
-        str(simulated / "ref2.csv"),
-        "--task",
-        str(bad),
-        "--out",
-        str(tmp_path / "o"),
-    )
+    done = process(simulated / "ref1.csv", simulated / "ref2.csv", bad, tmp_path / "o")
     assert done.returncode == 2
     assert "task.csv" in done.stderr and "Traceback" not in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
@@ -142,18 +127,8 @@ def test_inspect_prints_the_promised_json_keys(simulated):
 def test_process_on_a_left_hand_without_cmc34_interpolates_and_succeeds(tmp_path):
     sim = tmp_path / "sim"
     assert run("simulate", "--out", str(sim), "--hand", "left", "--omit-cmc34").returncode == 0
-    done = run(
-        "process",
-        "--ref1",
-        str(sim / "ref1.csv"),
-        "--ref2",
-        str(sim / "ref2.csv"),
-        "--task",
-        str(sim / "grasp.csv"),
-        "--out",
-        str(tmp_path / "out"),
-        "--cmc34",
-        "auto",
+    done = process(
+        sim / "ref1.csv", sim / "ref2.csv", sim / "grasp.csv", tmp_path / "out", "--cmc34", "auto"
     )
     assert done.returncode == 0, done.stderr
     report = json.loads((tmp_path / "out" / "report.json").read_text())
@@ -164,16 +139,11 @@ def test_an_arm_mapping_file_chooses_the_model_output_components(simulated, tmp_
     mapping = tmp_path / "arm.json"
     mapping.write_text(json.dumps({"elbow_flexion": ["WristAngles", "Z"]}))
     out = tmp_path / "out"
-    done = run(
-        "process",
-        "--ref1",
-        str(simulated / "ref1.csv"),
-        "--ref2",
-        str(simulated / "ref2.csv"),
-        "--task",
-        str(simulated / "grasp.csv"),
-        "--out",
-        str(out),
+    done = process(
+        simulated / "ref1.csv",
+        simulated / "ref2.csv",
+        simulated / "grasp.csv",
+        out,
         "--arm-mapping",
         str(mapping),
     )
@@ -185,16 +155,11 @@ def test_an_arm_mapping_file_chooses_the_model_output_components(simulated, tmp_
     )
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"knee": ["KneeAngles", "X"]}))
-    done = run(
-        "process",
-        "--ref1",
-        str(simulated / "ref1.csv"),
-        "--ref2",
-        str(simulated / "ref2.csv"),
-        "--task",
-        str(simulated / "grasp.csv"),
-        "--out",
-        str(out),
+    done = process(
+        simulated / "ref1.csv",
+        simulated / "ref2.csv",
+        simulated / "grasp.csv",
+        out,
         "--arm-mapping",
         str(bad),
     )
@@ -204,17 +169,7 @@ def test_an_arm_mapping_file_chooses_the_model_output_components(simulated, tmp_
 def test_a_simulated_session_without_axial_rotation_passes_validate_opensim(tmp_path):
     sim, out = tmp_path / "sim", tmp_path / "out"
     assert run("simulate", "--out", str(sim), "--no-axial", "--seed", "5").returncode == 0
-    done = run(
-        "process",
-        "--ref1",
-        str(sim / "ref1.csv"),
-        "--ref2",
-        str(sim / "ref2.csv"),
-        "--task",
-        str(sim / "grasp.csv"),
-        "--out",
-        str(out),
-    )
+    done = process(sim / "ref1.csv", sim / "ref2.csv", sim / "grasp.csv", out)
     assert done.returncode == 0, done.stderr
     done = run("validate-opensim", str(out))
     assert done.returncode == 0, done.stdout + done.stderr

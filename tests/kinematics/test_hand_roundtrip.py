@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kinematics import angles, pipeline
-from kinematics.capture import Capture, Channel
+from kinematics.capture import Capture
 from kinematics.simulate import simulate_session
 
 TOLERANCE_DEG = 0.01
@@ -22,6 +22,21 @@ def _process(sim, options=OPTIONS, task=None):
 
 def _errors(table, truth, names):
     return {n: float(np.nanmax(np.abs(table.column(n) - truth[n]))) for n in names}
+
+
+def _with_gap(capture: Capture, marker: str, frames: slice) -> Capture:
+    """The capture with ``marker`` missing over ``frames``."""
+    markers = tuple(
+        replace(ch, values=_blanked(ch.values, frames)) if ch.name == marker else ch
+        for ch in capture.markers
+    )
+    return replace(capture, markers=markers)
+
+
+def _blanked(values: np.ndarray, frames: slice) -> np.ndarray:
+    out = values.copy()
+    out[frames] = np.nan
+    return out
 
 
 def _moved(capture: Capture, transform) -> Capture:
@@ -113,16 +128,7 @@ def test_the_thumb_metacarpal_is_exact_with_mcp1b_off_the_plane_normal():
 
 def test_missing_samples_give_nan_angles_only_where_their_markers_are_used():
     sim = simulate_session(seed=7)
-    values = {ch.label: ch.values.copy() for ch in sim.task.markers}
-    pip2 = next(label for label in values if label.endswith(":PIP2"))
-    values[pip2][50:80] = np.nan  # a 30-frame gap: longer than the 10-frame fill limit
-    task = replace(
-        sim.task,
-        markers=tuple(
-            Channel(ch.label, ch.name, ch.subject, ch.units, values[ch.label])
-            for ch in sim.task.markers
-        ),
-    )
+    task = _with_gap(sim.task, "PIP2", slice(50, 80))
     table = _process(sim, task=task)
     assert np.isnan(table.column("pip2_flexion")[50:80]).all()
     assert np.isnan(table.column("mcp2_flexion")[50:80]).all()
@@ -132,16 +138,7 @@ def test_missing_samples_give_nan_angles_only_where_their_markers_are_used():
 
 def test_filled_samples_are_flagged_on_every_angle_that_uses_the_marker():
     sim = simulate_session(seed=7)
-    values = {ch.label: ch.values.copy() for ch in sim.task.markers}
-    mcp3 = next(label for label in values if label.endswith(":MCP3"))
-    values[mcp3][100:105] = np.nan
-    task = replace(
-        sim.task,
-        markers=tuple(
-            Channel(ch.label, ch.name, ch.subject, ch.units, values[ch.label])
-            for ch in sim.task.markers
-        ),
-    )
+    task = _with_gap(sim.task, "MCP3", slice(100, 105))
     table = _process(sim, task=task)
     flags = dict(zip(table.names, table.filled.T, strict=True))
     # MCP3 is on metacarpal 3/proximal 3 and in the aux vectors of fingers 2 and 4; CMC1
@@ -164,16 +161,7 @@ def test_filled_samples_are_flagged_on_every_angle_that_uses_the_marker():
 
 def test_with_a_low_pass_the_fill_flags_cover_the_frames_the_filter_spreads_the_fill_over():
     sim = simulate_session(seed=7)
-    values = {ch.label: ch.values.copy() for ch in sim.task.markers}
-    ft4 = next(label for label in values if label.endswith(":FT4"))
-    values[ft4][100:105] = np.nan
-    task = replace(
-        sim.task,
-        markers=tuple(
-            Channel(ch.label, ch.name, ch.subject, ch.units, values[ch.label])
-            for ch in sim.task.markers
-        ),
-    )
+    task = _with_gap(sim.task, "FT4", slice(100, 105))
     table = _process(sim, replace(OPTIONS, lowpass_hz=10.0), task=task)
     flags = table.filled[:, table.names.index("dip4_flexion")]
     reach = 5  # ceil(100 Hz / (2 * 10 Hz)) frames each side
