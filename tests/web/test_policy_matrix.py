@@ -1,0 +1,279 @@
+"""Who may do what to a session, tried for real: role x visibility x action, over the pages, the
+file downloads and the API.
+
+Lab A owns one processed session. Its members are a manager, a contributor and a viewer.
+Lab B is the lab the session is shared with, lab C is in A's consortium (B is not), lab D is
+unrelated; one user belongs to no lab, and one is not signed in. For each visibility the
+session can have, every one of them tries every action, and the answer must be what the
+rules (restated here, independently of the policy module) say:
+
+- *missing* (404) when the user may not read the session: its existence is not revealed,
+  whatever the action, so a 403 here would be a failure;
+- *forbidden* (403) when they read it but their role in lab A does not allow the change;
+- *login* (a redirect to the login page, 401 for the API) when not signed in;
+- *allowed* otherwise (any other answer below 500, e.g. 200, 302, 409).
+
+Made-up ids of every kind are missing for everybody, owners included.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import pytest
+from django.test import Client
+from django.urls import reverse
+from django.utils import timezone
+from rest_framework.test import APIClient
+
+from ujiweb.api import services as tokens
+from ujiweb.audit.models import AuditAction, AuditEvent
+from ujiweb.labs.models import Role
+from ujiweb.processing.tasks import process_run
+from ujiweb.sharing import services as sharing
+from ujiweb.sharing.models import Consortium, Release, Visibility
+from ujiweb.studies.models import Session
+
+pytestmark = pytest.mark.django_db
+
+OWNERS = {"manager": Role.MANAGER, "contributor": Role.CONTRIBUTOR, "viewer": Role.VIEWER}
+OTHERS = ("shared_lab", "consortium", "outsider", "no_lab")
+SIGNED_IN = (*OWNERS, *OTHERS)
+PERSONAS = (*SIGNED_IN, "anonymous")
+
+#: Who besides lab A's members reads the session, per visibility (the rules, restated).
+READERS: dict[str, set[str]] = {
+    "private": set(),
+    "shared with lab B": {"shared_lab"},
+    "consortium": {"consortium"},
+    "public": set(OTHERS),
+    "embargo to the public, pending": set(),
+    "embargo to the public, ended": set(OTHERS),
+    "shared with lab B, embargo to the consortium ended": {"shared_lab", "consortium"},
+}
+#: Roles of lab A allowed each change.
+CHANGERS = {
+    "contribute": {"manager", "contributor"},
+    "share": {"manager"},
+    "delete": {"manager"},
+}
+
+
+def expected(persona: str, visibility: str, need: str) -> str:
+    if persona == "anonymous":
+        return "login"
+    member = persona in OWNERS
+    reads = member if need == "member" else member or persona in READERS[visibility]
+    if not reads:
+        return "missing"
+    if need in ("view", "member"):
+        return "allowed"
+    return "allowed" if persona in CHANGERS[need] else "forbidden"
+
+
+@dataclass(frozen=True)
+class Try:
+    """One action: ``need`` is view, member (lab pages), contribute, share or delete."""
+
+    name: str
+    channel: str  # page, file, api, api-list
+    need: str
+    method: str
+    url: Callable[[dict], str]
+    data: dict | None = None
+
+
+def page(name, *keys):
+    return lambda w: reverse(name, args=[w[k] for k in keys])
+
+
+def api(path: str):
+    return lambda w: "/api/v1/" + path.format(**w)
+
+
+NOTE = {"notes": "n"}
+BOGUS = {"visibility": "private", "release_to": "public"}
+TRIES = [
+    # pages
+    Try("lab page", "page", "member", "get", page("web:lab", "lab")),
+    Try("members page", "page", "member", "get", page("web:lab-members", "lab")),
+    Try("session page", "page", "view", "get", page("web:session", "session")),
+    Try("session status", "page", "view", "get", page("web:session-status", "session")),
+    Try("trial page", "page", "view", "get", page("web:trial", "trial")),
+    Try("trial angles data", "page", "view", "get", page("web:trial-angles", "result")),
+    Try("trial markers data", "page", "view", "get", page("web:trial-markers", "result")),
+    Try("re-run", "page", "contribute", "post", page("web:session-rerun", "session")),
+    Try("replace a file", "page", "contribute", "post", page("web:session-replace", "session")),
+    Try("sharing form", "page", "share", "get", page("web:session-sharing", "session")),
+    Try("delete session page", "page", "delete", "get", page("web:session-delete", "session")),
+    Try("delete subject page", "page", "delete", "get", page("web:subject-delete", "subject")),
+    # file downloads
+    Try("download Ref1", "file", "view", "get", page("files:download", "ref1")),
+    Try("download .mot", "file", "view", "get", page("files:download", "mot")),
+    Try("session bundle", "file", "view", "get", page("files:bundle", "session")),
+    Try("run bundle", "file", "view", "get", page("files:run-bundle", "run")),
+    # API reads
+    Try("API session", "api", "view", "get", api("sessions/{session}/")),
+    Try("API subject", "api", "view", "get", api("subjects/{subject}/")),
+    Try("API trial", "api", "view", "get", api("trials/{trial}/")),
+    Try("API angles JSON", "api", "view", "get", api("trials/{trial}/angles/")),
+    Try("API angles CSV", "api", "view", "get", api("trials/{trial}/angles/?format=csv")),
+    Try("API summary", "api", "view", "get", api("trials/{trial}/summary/")),
+    Try("API .mot", "api", "view", "get", api("trials/{trial}/mot/")),
+    Try("API run", "api", "view", "get", api("runs/{run}/")),
+    Try("API run model", "api", "view", "get", api("runs/{run}/model/")),
+    Try("API session bundle", "api", "view", "get", api("sessions/{session}/bundle/")),
+    Try("API file", "api", "view", "get", api("files/{ref1}/")),
+    Try("API lab", "api", "member", "get", api("labs/{lab}/")),
+    Try("API session list", "api-list", "view", "get", api("sessions/")),
+    Try("API trial list", "api-list", "view", "get", api("trials/")),
+    Try("API subject list", "api-list", "view", "get", api("subjects/")),
+    # API changes
+    Try("API edit session", "api", "contribute", "patch", api("sessions/{session}/"), NOTE),
+    Try("API edit trial", "api", "contribute", "patch", api("trials/{trial}/"), {"label": "x"}),
+    Try("API edit subject", "api", "contribute", "patch", api("subjects/{subject}/"), NOTE),
+    Try("API reprocess", "api", "contribute", "post", api("sessions/{session}/reprocess/"), {}),
+    # A visibility the service refuses (422): the permission is decided before the value.
+    Try("API visibility", "api", "share", "post", api("sessions/{session}/visibility/"), BOGUS),
+    Try("API deletion plan", "api", "delete", "get", api("sessions/{session}/deletion/")),
+    Try("API delete subject", "api", "delete", "delete", api("subjects/{subject}/")),
+]  # fmt: skip
+# Deleting for real comes last, and the manager (the one allowed) acts last.
+ORDER = [p for p in PERSONAS if p != "manager"] + ["manager"]
+
+
+def outcome(try_: Try, response, world) -> str:
+    code = response.status_code
+    if code >= 500:
+        return f"server error {code}"
+    if try_.channel.startswith("api") and code == 401:
+        return "login"
+    if code == 302 and response["Location"].startswith(reverse("web:login")):
+        return "login"
+    if code == 404:
+        return "missing"
+    if code == 403:
+        return "forbidden"
+    if try_.channel == "api-list":
+        ids = {row["id"] for row in response.json()["results"]}
+        return "allowed" if ids & world["listed"] else "missing"
+    return "allowed"
+
+
+@pytest.fixture
+def world(make_user, make_lab, submit, sent):
+    users = {name: make_user(name) for name in SIGNED_IN}
+    lab_a = make_lab("Lab A", {users[n]: role for n, role in OWNERS.items()})
+    lab_b = make_lab("Lab B", {users["shared_lab"]: Role.MANAGER})
+    lab_c = make_lab("Lab C", {users["consortium"]: Role.CONTRIBUTOR})
+    make_lab("Lab D", {users["outsider"]: Role.MANAGER})
+    hands = Consortium.objects.create(name="Hands", slug="hands")
+    hands.labs.set([lab_a, lab_c])
+    session = submit(users["manager"], lab_a, code="A01")
+    process_run.apply(args=[sent[-1]])
+    trial = session.trials.get()
+    result = trial.results.get()
+    clients = {}
+    for name in PERSONAS:
+        web, rest = Client(), APIClient()
+        if name != "anonymous":
+            web.force_login(users[name])
+            _, key = tokens.create_token(user=users[name], name="matrix")
+            rest.credentials(HTTP_AUTHORIZATION=f"Token {key}")
+        clients[name] = {"web": web, "api": rest}
+    return {
+        "users": users,
+        "clients": clients,
+        "lab_b": lab_b,
+        "consortium_obj": hands,
+        "session_obj": session,
+        "lab": lab_a.public_id,
+        "session": session.public_id,
+        "subject": session.subject.public_id,
+        "trial": trial.public_id,
+        "result": result.public_id,
+        "run": session.runs.get().public_id,
+        "ref1": session.ref1.public_id,
+        "mot": result.mot.public_id,
+        "listed": {str(session.public_id), str(trial.public_id), str(session.subject.public_id)},
+    }
+
+
+def set_visibility(world, visibility: str) -> None:
+    session, manager = world["session_obj"], world["users"]["manager"]
+    tomorrow = timezone.localdate() + dt.timedelta(days=1)
+
+    def share(v, **kw):
+        sharing.set_visibility(user=manager, session=session, visibility=v, **kw)
+
+    if visibility == "shared with lab B":
+        share(Visibility.LABS, shared_with=[world["lab_b"]])
+    elif visibility == "consortium":
+        share(Visibility.CONSORTIUM, consortium=world["consortium_obj"])
+    elif visibility == "public":
+        share(Visibility.PUBLIC)
+    elif visibility.startswith("embargo to the public"):
+        share(Visibility.PRIVATE, embargo_until=tomorrow, release_to=Release.PUBLIC)
+    elif visibility.startswith("shared with lab B, embargo"):
+        share(
+            Visibility.LABS,
+            shared_with=[world["lab_b"]],
+            consortium=world["consortium_obj"],
+            embargo_until=tomorrow,
+            release_to=Release.CONSORTIUM,
+        )
+    if visibility.endswith("ended"):  # the embargo date comes
+        Session.objects.filter(pk=session.pk).update(embargo_until=timezone.localdate())
+
+
+def send(world, persona: str, try_: Try, ids: dict | None = None):
+    url = try_.url(ids or world)
+    client = world["clients"][persona]["api" if try_.channel.startswith("api") else "web"]
+    kwargs = {"format": "json"} if try_.channel.startswith("api") and try_.data is not None else {}
+    return getattr(client, try_.method)(url, try_.data or {}, **kwargs)
+
+
+@pytest.mark.parametrize("visibility", list(READERS))
+def test_every_user_gets_what_the_sessions_visibility_and_their_role_allow(world, visibility):
+    set_visibility(world, visibility)
+    wrong = []
+    for persona in ORDER:
+        for try_ in TRIES:
+            want = expected(persona, visibility, try_.need)
+            got = outcome(try_, send(world, persona, try_), world)
+            if got != want:
+                wrong.append(f"{persona} / {try_.name}: expected {want}, got {got}")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_made_up_ids_are_missing_for_everybody(world):
+    set_visibility(world, "public")
+    made_up = {k: uuid.uuid4() for k in ("lab", "session", "subject", "trial", "result", "run")}
+    made_up |= {"ref1": uuid.uuid4(), "mot": uuid.uuid4()}
+    wrong = []
+    for persona in ORDER:
+        for try_ in TRIES:
+            if try_.channel == "api-list":
+                continue
+            want = "login" if persona == "anonymous" else "missing"
+            got = outcome(try_, send(world, persona, try_, made_up), world)
+            if got != want:
+                wrong.append(f"{persona} / {try_.name}: expected {want}, got {got}")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_downloads_by_other_labs_readers_are_in_the_owning_labs_log(world):
+    set_visibility(world, "shared with lab B")
+    for try_ in TRIES:
+        if try_.name in ("download Ref1", "API angles CSV", "API session bundle"):
+            send(world, "shared_lab", try_)
+    events = AuditEvent.objects.filter(actor=world["users"]["shared_lab"])
+    assert set(events.values_list("action", flat=True)) == {
+        AuditAction.FILE_DOWNLOADED,
+        AuditAction.ANGLES_EXPORTED,
+        AuditAction.BUNDLE_DOWNLOADED,
+    }
+    assert {e.lab.name for e in events} == {"Lab A"}
