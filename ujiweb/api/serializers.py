@@ -203,14 +203,7 @@ class SessionSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(RunBrief(allow_null=True))
     def get_latest_run(self, obj: Session) -> dict | None:
-        if getattr(obj, "run_id", None) is None:
-            return None
-        return {
-            "id": obj.run_id,
-            "status": obj.run_status,
-            "progress": obj.run_progress,
-            "stage": obj.run_stage,
-        }
+        return obj.latest_run  # set by processing.selectors.attach_latest_runs
 
     @extend_schema_field(Permissions)
     def get_permissions(self, obj: Session) -> dict:
@@ -269,14 +262,7 @@ class TrialSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(ResultBrief(allow_null=True))
     def get_result(self, obj: Trial) -> dict | None:
-        if getattr(obj, "result_id", None) is None:
-            return None
-        return {
-            "id": obj.result_id,
-            "run": obj.result_run_id,
-            "n_frames": obj.result_n_frames,
-            "rate_hz": obj.result_rate_hz,
-        }
+        return obj.latest_result  # set by processing.selectors.attach_latest_results
 
 
 class TrialResultBrief(serializers.Serializer):

@@ -61,18 +61,61 @@ def with_latest_run(sessions: models.QuerySet[Session]) -> models.QuerySet[Sessi
     )
 
 
-def with_latest_result(trials: models.QuerySet[Trial]) -> models.QuerySet[Trial]:
-    """``trials`` (already scoped by a selector) annotated with their newest succeeded
-    result's ``result_id``, ``result_run_id``, ``result_n_frames`` and ``result_rate_hz``."""
-    newest = TrialResult.objects.filter(
-        trial=models.OuterRef("pk"), run__status=RunStatus.SUCCEEDED
-    ).order_by("-run__created_at")
-    return trials.annotate(
-        result_id=models.Subquery(newest.values("public_id")[:1]),
-        result_run_id=models.Subquery(newest.values("run__public_id")[:1]),
-        result_n_frames=models.Subquery(newest.values("n_frames")[:1]),
-        result_rate_hz=models.Subquery(newest.values("rate_hz")[:1]),
+def with_results(trials: models.QuerySet[Trial], processed: bool = True) -> models.QuerySet[Trial]:
+    """``trials`` (already scoped) narrowed to those with (or, ``processed=False``, without) a
+    result of a succeeded run."""
+    done = TrialResult.objects.filter(trial=models.OuterRef("pk"), run__status=RunStatus.SUCCEEDED)
+    return trials.filter(models.Exists(done) if processed else ~models.Exists(done))
+
+
+def attach_latest_results(trials: list[Trial]) -> list[Trial]:
+    """Set ``latest_result`` on each of ``trials`` (already read through a selector): the
+    newest succeeded result as ``{"id", "run", "n_frames", "rate_hz"}``, or None.
+
+    One query for the whole list, made after pagination: correlated subqueries in the list
+    query itself would be evaluated for every row a deep page skips.
+    """
+    rows = (
+        TrialResult.objects.filter(
+            trial__in=[t.pk for t in trials], run__status=RunStatus.SUCCEEDED
+        )
+        .order_by("trial_id", "-run__created_at")
+        .values("trial_id", "public_id", "run__public_id", "n_frames", "rate_hz")
     )
+    newest: dict[int, dict] = {}
+    for r in rows:
+        newest.setdefault(
+            r["trial_id"],
+            {
+                "id": r["public_id"],
+                "run": r["run__public_id"],
+                "n_frames": r["n_frames"],
+                "rate_hz": r["rate_hz"],
+            },
+        )
+    for t in trials:
+        t.latest_result = newest.get(t.pk)
+    return trials
+
+
+def attach_latest_runs(sessions: list[Session]) -> list[Session]:
+    """Set ``latest_run`` on each of ``sessions`` (already read through a selector): the
+    newest run as ``{"id", "status", "progress", "stage"}``, or None (one query)."""
+    rows = (
+        ProcessingRun.objects.filter(session__in=[s.pk for s in sessions])
+        .order_by("session_id", "-created_at")
+        .values("session_id", "public_id", "status", "progress", "stage")
+    )
+    newest: dict[int, dict] = {}
+    for r in rows:
+        newest.setdefault(
+            r["session_id"],
+            {"id": r["public_id"], "status": r["status"], "progress": r["progress"],
+             "stage": r["stage"]},
+        )  # fmt: skip
+    for s in sessions:
+        s.latest_run = newest.get(s.pk)
+    return sessions
 
 
 def run_report(user, run: ProcessingRun) -> dict | None:

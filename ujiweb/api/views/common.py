@@ -32,12 +32,13 @@ class ApiViewSet(viewsets.GenericViewSet):
     def params(self) -> Params:
         return Params(self.request)
 
-    def page(self, queryset, serializer_class, **context):
-        """A paginated response of ``queryset`` serialized by ``serializer_class``."""
-        rows = self.paginate_queryset(queryset)
-        data = serializer_class(
-            rows, many=True, context=self.get_serializer_context() | context
-        ).data
+    def page(self, queryset, serializer_class, attach=None):
+        """A paginated response of ``queryset`` serialized by ``serializer_class``;
+        ``attach(rows)`` adds what the serializer needs to the page's rows only."""
+        rows = list(self.paginate_queryset(queryset))
+        if attach is not None:
+            attach(rows)
+        data = serializer_class(rows, many=True, context=self.get_serializer_context()).data
         return self.get_paginated_response(data)
 
 

@@ -84,11 +84,12 @@ class SessionViewSet(ApiViewSet):
 
     def get_queryset(self):
         qs = selectors.sessions_for(self.request.user)
-        return (
-            processing.with_latest_run(qs)
-            .select_related("consortium")
-            .prefetch_related("shared_with")
-        )
+        return qs.select_related("consortium").prefetch_related("shared_with")
+
+    def _annotated(self, session):
+        """One session as the serializers want it: trial count, newest run."""
+        row = self.get_queryset().select_related("ref1", "ref2").get(pk=session.pk)
+        return processing.attach_latest_runs([row])[0]
 
     def list(self, request):
         p = self.params()
@@ -112,10 +113,14 @@ class SessionViewSet(ApiViewSet):
             qs = qs.filter(subject__lab__in=mine) if owned else qs.exclude(subject__lab__in=mine)
         if (checksums := p.sha256s("sha256")) is not None:
             qs = selectors.holding_files(qs, checksums)
-        return self.page(qs.order_by("-date", "-created_at", "pk"), SessionSerializer)
+        return self.page(
+            qs.order_by("-date", "-created_at", "pk"),
+            SessionSerializer,
+            attach=processing.attach_latest_runs,
+        )
 
     def _detail(self, session) -> dict:
-        annotated = self.get_queryset().select_related("ref1", "ref2").get(pk=session.pk)
+        annotated = self._annotated(session)
         trials = selectors.trials_of(self.request.user, session)
         context = self.get_serializer_context() | {"trials": trials}
         return SessionDetailSerializer(annotated, context=context).data
@@ -199,7 +204,7 @@ class SessionViewSet(ApiViewSet):
             release_to=d.get("release_to", ""),
             via="api",
         )
-        annotated = self.get_queryset().get(pk=session.pk)
+        annotated = self._annotated(session)
         return Response(SessionSerializer(annotated, context=self.get_serializer_context()).data)
 
     @extend_schema(

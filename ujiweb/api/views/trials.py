@@ -76,7 +76,7 @@ class TrialViewSet(ApiViewSet):
     http_method_names = ["get", "post", "patch", "head", "options"]
 
     def get_queryset(self):
-        return processing.with_latest_result(selectors.trials_for(self.request.user))
+        return selectors.trials_for(self.request.user)
 
     def list(self, request):
         p = self.params()
@@ -96,12 +96,16 @@ class TrialViewSet(ApiViewSet):
         if (rep := p.integer("repetition", 1, 32767)) is not None:
             qs = qs.filter(repetition=rep)
         if (processed := p.boolean("processed")) is not None:
-            qs = qs.filter(result_id__isnull=not processed)
-        return self.page(qs.order_by("-session__date", "session_id", "position"), TrialSerializer)
+            qs = processing.with_results(qs, processed)
+        return self.page(
+            qs.order_by("-session__date", "session_id", "position"),
+            TrialSerializer,
+            attach=processing.attach_latest_results,
+        )
 
     def _one(self, trial) -> dict:
-        annotated = self.get_queryset().get(pk=trial.pk)
-        return TrialSerializer(annotated, context=self.get_serializer_context()).data
+        [row] = processing.attach_latest_results([self.get_queryset().get(pk=trial.pk)])
+        return TrialSerializer(row, context=self.get_serializer_context()).data
 
     def retrieve(self, request, id):
         return Response(self._one(selectors.trial_for(request.user, id)))

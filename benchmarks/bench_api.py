@@ -1,0 +1,354 @@
+"""REST API latency: a trial's full angle time series as JSON and CSV, and listing trials.
+
+A simulated 10-minute, 100 Hz session (60,000 frames) is uploaded and processed through the
+application's own services; then 10,000 more trials are added as rows (sessions, runs and
+results of three labs: the user's own, one sharing with the user, one private) so that the
+list goes through the sharing rules as it would in a pooled database. gunicorn serves the
+application (one sync worker); ``requests`` calls it with a personal token. Prints, without
+asserting anything:
+
+1. ``GET /api/v1/trials/<id>/angles/`` of the 60,000-frame trial, JSON and CSV: median and
+   spread of the latency over ``--repeat`` calls, the size, and how long the server spends
+   reading the stored table and building the text (measured in-process);
+2. ``GET /api/v1/trials/`` with 10,000+ readable trials: the first page, filters, a deep page,
+   a page of 1,000.
+
+Everything runs in a temporary directory; the database is a fresh SQLite file or, with
+``--postgres``, a fresh PostgreSQL database created on that server and dropped afterwards.
+
+Usage::
+
+    python benchmarks/bench_api.py [--postgres postgres://postgres@127.0.0.1:5432/]
+        [--minutes 10] [--trials 10000] [--repeat 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+import uuid
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def parse_args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--postgres", help="server URL; a fresh database is created on it")
+    p.add_argument("--minutes", type=float, default=10.0, help="length of the long trial")
+    p.add_argument("--rate", type=float, default=100.0)
+    p.add_argument("--trials", type=int, default=10_000, help="extra trials to list")
+    p.add_argument("--repeat", type=int, default=7)
+    p.add_argument("--port", type=int, default=8766)
+    return p.parse_args()
+
+
+def configure(args, work: Path) -> str | None:
+    """Environment of this process and of gunicorn; returns the database to drop."""
+    os.environ.update(
+        {
+            "DJANGO_SETTINGS_MODULE": "ujiweb.settings",
+            "UJIWEB_VAR_DIR": str(work),
+            "UJIWEB_MEDIA_ROOT": str(work / "media"),
+            "DJANGO_ALLOWED_HOSTS": "127.0.0.1,localhost",
+            "DJANGO_DEBUG": "0",
+        }
+    )
+    os.environ.pop("CELERY_BROKER_URL", None)
+    name = None
+    if args.postgres:
+        import psycopg
+
+        name = f"ujiweb_bench_{uuid.uuid4().hex[:8]}"
+        with psycopg.connect(f"{args.postgres.rstrip('/')}/postgres", autocommit=True) as c:
+            c.execute(f'CREATE DATABASE "{name}"')
+        os.environ["DATABASE_URL"] = f"{args.postgres.rstrip('/')}/{name}"
+    else:
+        os.environ.pop("DATABASE_URL", None)
+    import django
+
+    django.setup()
+    return name
+
+
+def drop_database(server: str, name: str) -> None:
+    import psycopg
+
+    with psycopg.connect(f"{server.rstrip('/')}/postgres", autocommit=True) as conn:
+        conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def prepare_long_trial(work: Path, minutes: float, rate: float):
+    """Upload and process the long session in this process; returns (user, lab, trial)."""
+    from django.contrib.auth import get_user_model
+    from django.core.files.uploadedfile import SimpleUploadedFile
+    from django.core.management import call_command
+
+    from kinematics.simulate import simulate_session, write_session
+    from ujiweb.celery import app
+    from ujiweb.labs import services as labs
+    from ujiweb.labs.models import Role
+    from ujiweb.studies import services as studies
+
+    call_command("migrate", verbosity=0)
+    app.conf.task_always_eager = True  # the queued run is computed here, no worker needed
+
+    t0 = time.perf_counter()
+    paths = write_session(
+        simulate_session(seed=5, duration_s=minutes * 60.0, rate_hz=rate), work / "capture"
+    )
+    user = get_user_model().objects.create_user("bench", password="bench-not-secret")
+    lab = labs.create_lab(name="Bench Lab")
+    labs.add_member(lab=lab, user=user, role=Role.CONTRIBUTOR)
+
+    def up(p: Path) -> SimpleUploadedFile:
+        return SimpleUploadedFile(p.name, p.read_bytes(), "text/csv")
+
+    session = studies.submit_session(
+        user=user,
+        lab=lab,
+        subject=studies.SubjectSpec(code="LONG"),
+        date=dt.date(2026, 1, 1),
+        ref1=up(paths["ref1"]),
+        ref2=up(paths["ref2"]),
+        trials=[studies.TrialUpload(file=up(paths["task"]), label="Long grasp", grasp_type=1)],
+    )
+    run = session.runs.get()
+    if run.status != "succeeded":
+        raise SystemExit(f"the run did not succeed: {run.status} {run.error}")
+    trial = session.trials.get()
+    print(
+        f"long trial: {trial.results.get().n_frames:,} frames, "
+        f"{len(trial.results.get().summaries.all())} angles; simulated, uploaded and processed "
+        f"in {time.perf_counter() - t0:.0f} s"
+    )
+    return user, lab, trial
+
+
+def add_trials(user, own_lab, long_trial, n: int) -> None:
+    """``n`` trials as rows: 40 % in the user's lab, 40 % shared with it, 20 % private."""
+    from django.db import transaction
+
+    from ujiweb.labs import services as labs
+    from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
+    from ujiweb.sharing.models import Visibility
+    from ujiweb.studies.models import Session, Subject, Trial
+
+    t0 = time.perf_counter()
+    sharer = labs.create_lab(name="Sharing Lab")
+    private = labs.create_lab(name="Private Lab")
+    template = long_trial.session
+    result = long_trial.results.get()
+    per_session = 10
+    n_sessions = max(1, n // per_session)
+    with transaction.atomic():
+        subjects, sessions = [], []
+        for i in range(n_sessions):
+            lab = own_lab if i % 5 < 2 else sharer if i % 5 < 4 else private
+            if i % 20 < 5:  # a new subject every few sessions, per lab
+                subjects.append(Subject(lab=lab, code=f"B{i:05d}"))
+        Subject.objects.bulk_create(subjects)
+        by_lab: dict[int, list] = {}
+        for s in subjects:
+            by_lab.setdefault(s.lab_id, []).append(s)
+        for i in range(n_sessions):
+            lab = own_lab if i % 5 < 2 else sharer if i % 5 < 4 else private
+            pool = by_lab[lab.pk]
+            sessions.append(
+                Session(
+                    subject=pool[i % len(pool)],
+                    date=dt.date(2025, 1, 1) + dt.timedelta(days=i % 365),
+                    protocol="SHAP",
+                    ref1=template.ref1,
+                    ref2=template.ref2,
+                    visibility=Visibility.LABS if lab == sharer else Visibility.PRIVATE,
+                )
+            )
+        Session.objects.bulk_create(sessions)
+        through = Session.shared_with.through
+        through.objects.bulk_create(
+            [
+                through(session_id=s.pk, lab_id=own_lab.pk)
+                for s in sessions
+                if s.visibility == Visibility.LABS
+            ]
+        )
+        runs = ProcessingRun.objects.bulk_create(
+            [ProcessingRun(session=s, status=RunStatus.SUCCEEDED, progress=1.0) for s in sessions]
+        )
+        trials = Trial.objects.bulk_create(
+            [
+                Trial(
+                    session=s,
+                    position=k,
+                    file=long_trial.file,
+                    label=f"Task {k % 5}",
+                    grasp_type=1 + (k * 7 + j) % 33,
+                    repetition=1 + k % 3,
+                )
+                for j, s in enumerate(sessions)
+                for k in range(per_session)
+            ]
+        )
+        run_of = {r.session_id: r for r in runs}
+        TrialResult.objects.bulk_create(
+            [
+                TrialResult(
+                    run=run_of[t.session_id],
+                    trial=t,
+                    name=t.label,
+                    n_frames=result.n_frames,
+                    rate_hz=result.rate_hz,
+                    first_frame=result.first_frame,
+                    angles=result.angles,
+                )
+                for t in trials
+            ]
+        )
+    from django.db import connection
+
+    if connection.vendor == "postgresql":
+        # What autovacuum does soon after a bulk load; without it the planner guesses.
+        with connection.cursor() as cursor:
+            cursor.execute("ANALYZE")
+    print(
+        f"{len(trials):,} more trials in {len(sessions):,} sessions of three labs added in "
+        f"{time.perf_counter() - t0:.0f} s"
+    )
+
+
+def server_side(user, trial) -> None:
+    """In-process: reading the stored table, then building each text."""
+    from ujiweb.api import timeseries
+    from ujiweb.processing import selectors
+
+    result = selectors.latest_result_of_trial(user, trial)
+    best = {"read": 1e9, "json": 1e9, "csv": 1e9}
+    for _ in range(3):
+        t0 = time.perf_counter()
+        columns = selectors.angle_columns(user, result)
+        t1 = time.perf_counter()
+        timeseries.angles_json(columns, {"result": str(result.public_id)})
+        t2 = time.perf_counter()
+        timeseries.angles_csv(columns)
+        t3 = time.perf_counter()
+        best = {
+            "read": min(best["read"], t1 - t0),
+            "json": min(best["json"], t2 - t1),
+            "csv": min(best["csv"], t3 - t2),
+        }
+    print(
+        f"in-process, best of 3: read and unpack the stored table {best['read'] * 1e3:.0f} ms; "
+        f"build the JSON {best['json'] * 1e3:.0f} ms, the CSV {best['csv'] * 1e3:.0f} ms "
+        f"({columns.values.shape[1]} angles x {columns.values.shape[0]:,} frames)"
+    )
+
+
+def start_server(port: int, log: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "gunicorn", "ujiweb.wsgi", "-b", f"127.0.0.1:{port}",
+           "-w", "1", "--timeout", "300"]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, env=os.environ.copy(), stdout=log.open("wb"), stderr=subprocess.STDOUT
+    )
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/api/schema/", timeout=2)
+            return proc
+        except OSError:
+            time.sleep(0.2)
+    proc.terminate()
+    raise SystemExit(f"gunicorn did not answer; see {log}")
+
+
+def timed(http, url: str, repeat: int, **params) -> tuple[list[float], int, object]:
+    """Latencies in ms (after one warm-up call), the body size and the last response."""
+    http.get(url, params=params).raise_for_status()
+    times, response = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        response = http.get(url, params=params)
+        response.raise_for_status()
+        _ = response.content
+        times.append((time.perf_counter() - t0) * 1e3)
+    return times, len(response.content), response
+
+
+def line(label: str, times: list[float], size: int, extra: str = "") -> None:
+    print(
+        f"  {label:<44} median {statistics.median(times):7.1f} ms  (min {min(times):6.1f}, "
+        f"max {max(times):6.1f})  {size / 1e6:7.2f} MB{extra}"
+    )
+
+
+def measure(base: str, key: str, trial, lab, repeat: int) -> None:
+    import requests
+
+    http = requests.Session()
+    http.headers["Authorization"] = f"Token {key}"
+    url = f"{base}/api/v1/trials/{trial.public_id}/angles/"
+    print(f"\nGET /api/v1/trials/<id>/angles/ over HTTP, {repeat} calls each:")
+    for label, params in [
+        ("JSON, every angle", {}),
+        ("CSV, every angle", {"format": "csv"}),
+        ("JSON, 2 angles", {"angles": "mcp2_flexion,pip2_flexion"}),
+    ]:
+        times, size, _ = timed(http, url, repeat, **params)
+        line(label, times, size)
+
+    print(f"\nGET /api/v1/trials/ over HTTP, {repeat} calls each:")
+    lists = f"{base}/api/v1/trials/"
+    for label, params in [
+        ("first page (50)", {}),
+        ("page of 100, grasp_type=7", {"page_size": 100, "grasp_type": 7}),
+        ("page of 100, lab=<own lab>, processed=true", {"page_size": 100, "lab": lab.public_id,
+                                                         "processed": "true"}),
+        ("page of 100, label + repetition", {"page_size": 100, "label": "Task 2",
+                                              "repetition": 3}),
+        ("page 40 of 100", {"page_size": 100, "page": 40}),
+        ("page of 1,000", {"page_size": 1000}),
+    ]:  # fmt: skip
+        times, size, response = timed(http, lists, repeat, **params)
+        line(label, times, size, f"  count {response.json()['count']:,}")
+
+
+def main() -> None:
+    args = parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-api-") as tmp:
+        work = Path(tmp)
+        name = configure(args, work)
+        try:
+            from django.db import connection
+
+            from ujiweb.api import services as tokens
+
+            user, lab, trial = prepare_long_trial(work, args.minutes, args.rate)
+            add_trials(user, lab, trial, args.trials)
+            server_side(user, trial)
+            _, key = tokens.create_token(user=user, name="bench")
+            connection.close()  # gunicorn uses the database from now on
+            print(f"database: {connection.vendor}")
+            server = start_server(args.port, work / "gunicorn.log")
+            try:
+                measure(f"http://127.0.0.1:{args.port}", key, trial, lab, args.repeat)
+            finally:
+                server.terminate()
+                server.wait(timeout=30)
+        finally:
+            if name:
+                from django.db import connections
+
+                connections.close_all()
+                drop_database(args.postgres, name)
+
+
+if __name__ == "__main__":
+    main()
