@@ -120,7 +120,9 @@ class SubjectSerializer(serializers.ModelSerializer):
 
 class Sharing(serializers.Serializer):
     visibility = serializers.CharField()
-    shared_with = Ref(many=True)
+    shared_with = Ref(
+        many=True, allow_null=True, help_text="Shown to the owning lab's members only."
+    )
     consortium = Ref(allow_null=True)
     embargo_until = serializers.DateField(allow_null=True)
     release_to = serializers.CharField(allow_null=True)
@@ -193,9 +195,11 @@ class SessionSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(Sharing)
     def get_sharing(self, obj: Session) -> dict:
+        member = obj.subject.lab_id in self.context.get("roles", {})
         return {
             "visibility": obj.visibility,
-            "shared_with": Ref(obj.shared_with.all(), many=True).data,
+            # Which other labs the owner chose is the owner's business.
+            "shared_with": Ref(obj.shared_with.all(), many=True).data if member else None,
             "consortium": Ref(obj.consortium).data if obj.consortium_id else None,
             "embargo_until": obj.embargo_until,
             "release_to": obj.release_to or None,

@@ -188,6 +188,7 @@ def test_a_manager_shares_with_a_lab_and_a_consortium(user, lab, make_lab, make_
     shared = client_for(reader).get(f"{URL}{processed.public_id}/")
     assert shared.status_code == 200
     assert shared.json()["permissions"] == {"role": None, "may": ["view"]}
+    assert shared.json()["sharing"]["shared_with"] is None  # the owner's choice, not theirs
 
     hands = Consortium.objects.create(name="Hands", slug="hands")
     response = api.post(url, {"visibility": "consortium", "consortium": str(hands.public_id)})
