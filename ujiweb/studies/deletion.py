@@ -98,7 +98,15 @@ def delete_subject(*, user, subject: Subject, via: str = "web") -> DeletionPlan:
     return _delete(user, "subject", subject.code, subject.lab, ids, via, subject)
 
 
-def _delete(user, object_type, label, lab, session_ids, via, obj) -> DeletionPlan:
+def _delete(
+    user,
+    object_type: str,
+    label: str,
+    lab,
+    session_ids: list[int],
+    via: str,
+    obj: Session | Subject,
+) -> DeletionPlan:
     with transaction.atomic():
         # Lock the runs: a worker's claim (an UPDATE of the run) waits for this transaction
         # and then finds the run gone, instead of starting on a session being deleted.
