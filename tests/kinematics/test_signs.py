@@ -123,3 +123,18 @@ def test_a_ref2_whose_thumb_is_not_curled_is_refused_naming_the_file():
             [capture(right_hand(), "task.csv")],
             pipeline.ProcessOptions(),
         )
+
+
+def test_frames_near_the_zxy_singularity_are_counted_and_warned_about():
+    ref = right_hand()
+    task = turn(ref, FINGER2, "MCP2", rotation([0, 0, -1], 87))
+    result = pipeline.process_session(
+        capture(ref, "ref1.csv"),
+        capture(ref, "ref2.csv"),
+        [capture(task, "task.csv")],
+        pipeline.ProcessOptions(),
+    )
+    qc = result.tasks[0].qc
+    assert qc["near_gimbal_frames"] == {"MCP2": 5}
+    assert any("MCP2" in w and "singularity" in w for w in qc["warnings"])
+    assert result.tasks[0].angles.column("mcp2_abduction")[0] > 85
