@@ -9,13 +9,14 @@ distal ends::
     origin = the proximal marker
 
 For a right hand this gives X volar, Y proximal, Z radial. Left hands are mirrored into a
-right hand before frames are built (:func:`mirror`). Frames are returned as rotation
-matrices ``(n_frames, 3, 3)`` whose columns are X, Y, Z in the lab, plus origins
-``(n_frames, 3)``; :func:`homogeneous` joins them into ``(n_frames, 4, 4)`` transforms.
+right hand before frames are built (:func:`mirror`). :func:`segment_axes` builds every
+segment's axes for all frames of a capture at once; origins are the markers of
+:data:`ORIGIN_MARKERS`, and :func:`homogeneous` joins axes and origin into a transform.
 
 The thumb metacarpal and proximal phalanx use the plane normal of the Ref2 thumb as aux in
-Ref2, and in every other capture the vector MCP1B - MCP1A turned about the frame's own Y
-axis by the constant angle psi measured in Ref2 (:class:`ThumbCalibration`).
+Ref2. Every capture builds them on MCP1B - MCP1A turned about the frame's own Y axis by the
+constant angle psi measured in Ref2 (:class:`ThumbCalibration`), which in Ref2 gives back
+the plane-normal frames exactly.
 """
 
 from __future__ import annotations
@@ -114,13 +115,6 @@ def axes_from(y_direction: np.ndarray, aux: np.ndarray) -> np.ndarray:
     return np.stack((x, y, z), axis=-1)
 
 
-def turn_about_y(rotation: np.ndarray, psi: np.ndarray | float) -> np.ndarray:
-    """``rotation @ Ry(psi)``: the frame turned about its own Y axis by psi radians."""
-    c, s = np.cos(psi), np.sin(psi)
-    x, y, z = rotation[..., 0], rotation[..., 1], rotation[..., 2]
-    return np.stack((c * x - s * z, y, s * x + c * z), axis=-1)
-
-
 @dataclass(frozen=True)
 class ThumbCalibration:
     """What Ref2 tells about the thumb frames.
@@ -203,69 +197,12 @@ def calibrate_thumb(pose: Mapping[str, np.ndarray], *, source: str = "Ref2") -> 
     return ThumbCalibration(normal=normal, psi=psi, planarity=planarity, curl_deg=curl_deg)
 
 
-def segment_rotations(
-    points: Points, thumb: ThumbCalibration, *, thumb_aux: str = "mcp1b"
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Rotation matrices and origins of every segment.
-
-    Parameters
-    ----------
-    points : mapping of str to ndarray, shape (n_frames, 3)
-        Canonical markers in right-hand space (mirror left hands first), millimetres.
-    thumb : ThumbCalibration
-    thumb_aux : {"mcp1b", "normal"}
-        "normal" builds the thumb frames on the Ref2 plane normal (for Ref2 itself),
-        "mcp1b" on MCP1B turned by the calibrated psi (every other capture).
-
-    Returns
-    -------
-    rotations : dict of str to ndarray, shape (n_frames, 3, 3)
-    origins : dict of str to ndarray, shape (n_frames, 3)
-    """
-    rot: dict[str, np.ndarray] = {}
-    # One batched construction for all segments whose aux is a marker difference.
-    names = list(VECTOR_AUX_SEGMENTS)
-    spec = np.array([VECTOR_AUX_SEGMENTS[n] for n in names])
-    stack = _stack(points, spec)  # (n, k, 4, 3)
-    y_dir = stack[:, :, 0] - stack[:, :, 1]
-    y_dir[:, 0] = -y_dir[:, 0]  # wrist: Y = FRA - WRC, FRA being the proximal marker
-    r = axes_from(y_dir, stack[:, :, 2] - stack[:, :, 3])
-    rot.update({n: r[:, i] for i, n in enumerate(names)})
-
-    for segment, (prox, dist) in THUMB_SEGMENTS.items():
-        y = points[prox] - points[dist]
-        if thumb_aux == "normal":
-            rot[segment] = axes_from(y, thumb.normal)
-        else:
-            rot[segment] = turn_about_y(
-                axes_from(y, points["MCP1B"] - points["MCP1A"]), thumb.psi[segment]
-            )
-
-    names = list(Z_AUX_SEGMENTS)
-    spec = np.array([Z_AUX_SEGMENTS[n][:2] for n in names])
-    stack = _stack(points, spec)
-    aux = np.stack([rot[Z_AUX_SEGMENTS[n][2]][..., 2] for n in names], axis=1)
-    r = axes_from(stack[:, :, 0] - stack[:, :, 1], aux)
-    rot.update({n: r[:, i] for i, n in enumerate(names)})
-
-    origins = {s: points[_origin_marker(s)] for s in SEGMENTS}
-    return rot, origins
-
-
-def _origin_marker(segment: str) -> str:
-    if segment in VECTOR_AUX_SEGMENTS:
-        return VECTOR_AUX_SEGMENTS[segment][0]
-    if segment in THUMB_SEGMENTS:
-        return THUMB_SEGMENTS[segment][0]
-    return Z_AUX_SEGMENTS[segment][0]
-
-
-def _stack(points: Points, spec: np.ndarray) -> np.ndarray:
-    """Markers named in ``spec`` (k, m) gathered into an array (n_frames, k, m, 3)."""
-    order = list(dict.fromkeys(spec.ravel()))
-    arr = np.stack([points[n] for n in order], axis=1)
-    index = np.vectorize({n: i for i, n in enumerate(order)}.__getitem__)(spec)
-    return arr[:, index]
+#: The marker at each segment's origin (its proximal marker).
+ORIGIN_MARKERS: dict[str, str] = {
+    **{s: spec[0] for s, spec in VECTOR_AUX_SEGMENTS.items()},
+    **{s: spec[0] for s, spec in THUMB_SEGMENTS.items()},
+    **{s: spec[0] for s, spec in Z_AUX_SEGMENTS.items()},
+}
 
 
 def homogeneous(rotation: np.ndarray, origin: np.ndarray) -> np.ndarray:

@@ -22,13 +22,13 @@ import numpy as np
 from kinematics import angles as dictionary
 from kinematics import euler
 from kinematics.frames import (
+    ORIGIN_MARKERS,
     SEGMENT_MARKERS,
     SEGMENTS,
     ThumbCalibration,
     calibrate_thumb,
     homogeneous,
     segment_axes,
-    segment_rotations,
 )
 
 #: (joint, proximal segment, distal segment, reference capture) of every hand joint.
@@ -79,11 +79,18 @@ class HandReference:
 
 
 def _frames_of_pose(
-    pose: Mapping[str, np.ndarray], thumb: ThumbCalibration, thumb_aux: str
+    pose: Mapping[str, np.ndarray], thumb: ThumbCalibration
 ) -> dict[str, np.ndarray]:
+    """Every segment's (4, 4) frame in a static pose.
+
+    The thumb frames come from MCP1B turned by psi; in Ref2 that is the plane-normal frame
+    itself, since psi is measured there as exactly that turn.
+    """
     pts = {n: np.asarray(p, dtype=float)[None, :] for n, p in pose.items()}
-    rot, org = segment_rotations(pts, thumb, thumb_aux=thumb_aux)
-    return {s: homogeneous(rot[s][0], org[s][0]) for s in SEGMENTS}
+    axes = segment_axes(pts, thumb)[..., 0]  # (axis, component, segment)
+    return {
+        s: homogeneous(axes[:, :, i].T, pts[ORIGIN_MARKERS[s]][0]) for i, s in enumerate(SEGMENTS)
+    }
 
 
 def build_reference(
@@ -104,8 +111,8 @@ def build_reference(
     """
     thumb = calibrate_thumb(ref2_pose, source=ref2_source)
     frames = {
-        "Ref1": _frames_of_pose(ref1_pose, thumb, "mcp1b"),
-        "Ref2": _frames_of_pose(ref2_pose, thumb, "normal"),
+        "Ref1": _frames_of_pose(ref1_pose, thumb),
+        "Ref2": _frames_of_pose(ref2_pose, thumb),
     }
     transforms = {j: np.linalg.solve(frames[ref][p], frames[ref][d]) for j, p, d, ref in JOINTS}
     combined = dict(frames["Ref1"])
