@@ -257,8 +257,7 @@ def _reference(
     s1, s2 = _static_pose(mapped[0], mode), _static_pose(mapped[1], mode)
     p1, p2 = s1.pose, s2.pose
     if side == "left":
-        p1 = {k: v[0] for k, v in mirror({k: v[None] for k, v in p1.items()}).items()}
-        p2 = {k: v[0] for k, v in mirror({k: v[None] for k, v in p2.items()}).items()}
+        p1, p2 = mirror(p1), mirror(p2)
     reference = build_reference(p1, p2, side=side, ref2_source=mapped[1].capture.source)
     return reference, s1, s2
 
