@@ -24,9 +24,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from kinematics.errors import KinematicsInputError
+from kinematics.jit import kernel, typed_kernel
 
 Points = Mapping[str, np.ndarray]
 
@@ -214,45 +216,125 @@ def homogeneous(rotation: np.ndarray, origin: np.ndarray) -> np.ndarray:
     return out
 
 
-# --- The batched kernel used for task captures -------------------------------------------
-# Inside the kernel vectors are laid out component-first, (3, k, n_frames): every arithmetic
-# step then runs over long contiguous rows, several times faster than on (n_frames, k, 3)
-# arrays whose components interleave. The public functions above stay time-first.
+# --- The compiled kernel used for every capture -------------------------------------------
+# One table row per segment, in SEGMENTS order (a segment whose aux is another's Z comes after
+# that segment): Y = P[a] - P[b]; the aux vector is P[c] - P[d] (kind 0), MCP1B - MCP1A with
+# the frame then turned by psi about Y (kind 1), or the Z axis of segment c (kind 2).
+_AUX_MARKERS, _AUX_THUMB, _AUX_Z = 0, 1, 2
+
+#: Markers the frames read, in the order of the kernel's marker axis.
+KERNEL_MARKERS: tuple[str, ...] = tuple(
+    dict.fromkeys(m for s in SEGMENTS for m in SEGMENT_MARKERS[s])
+)
 
 
-def _cross_c(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
-    np.multiply(a[1], b[2], out=out[0])
-    out[0] -= a[2] * b[1]
-    np.multiply(a[2], b[0], out=out[1])
-    out[1] -= a[0] * b[2]
-    np.multiply(a[0], b[1], out=out[2])
-    out[2] -= a[1] * b[0]
-    return out
+def _segment_table() -> np.ndarray:
+    at = {m: i for i, m in enumerate(KERNEL_MARKERS)}
+    rows = []
+    for s in SEGMENTS:
+        if s in VECTOR_AUX_SEGMENTS:
+            prox, dist, head, tail = VECTOR_AUX_SEGMENTS[s]
+            if s == "wrist":  # origin WRC, but Y = FRA - WRC: FRA is the proximal marker
+                prox, dist = dist, prox
+            rows.append((at[prox], at[dist], _AUX_MARKERS, at[head], at[tail]))
+        elif s in THUMB_SEGMENTS:
+            prox, dist = THUMB_SEGMENTS[s]
+            rows.append((at[prox], at[dist], _AUX_THUMB, at["MCP1B"], at["MCP1A"]))
+        else:
+            prox, dist, parent = Z_AUX_SEGMENTS[s]
+            rows.append((at[prox], at[dist], _AUX_Z, SEGMENTS.index(parent), 0))
+    return np.array(rows, dtype=np.int64)
 
 
-def _normalise_c(v: np.ndarray) -> np.ndarray:
-    with np.errstate(invalid="ignore", divide="ignore"):
-        v /= np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    return v
+SEGMENT_TABLE = _segment_table()
 
 
-def _axes_c(y_dir: np.ndarray, aux: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Fill ``out`` (3 axes, 3 components, k, n) from y directions and aux vectors."""
-    _normalise_c(_cross_c(y_dir, aux, out[0]))
-    out[1] = y_dir
-    _normalise_c(out[1])
-    _cross_c(out[0], out[1], out[2])
-    return out
+#: numba type of the kernels' marker argument: one (n_frames, 3) float64 array per marker of
+#: KERNEL_MARKERS, contiguous or strided.
+MARKER_TUPLE = numba.types.UniTuple(numba.float64[:, :], len(KERNEL_MARKERS))
 
 
-# Segment order inside the kernel: SEGMENTS lists the marker-vector segments, then the thumb
-# ones, then those whose aux is another segment's Z, so each group is one slice of the output.
-_N_VEC, _N_THUMB = len(VECTOR_AUX_SEGMENTS), len(THUMB_SEGMENTS)
-_Z_PARENT = [SEGMENTS.index(parent) for _, _, parent in Z_AUX_SEGMENTS.values()]
+def marker_arrays(points: Points) -> tuple[np.ndarray, ...]:
+    """The kernels' marker argument from canonical markers (no copy of float64 arrays)."""
+    return tuple(np.asarray(points[m], dtype=np.float64) for m in KERNEL_MARKERS)
+
+
+def thumb_turns(thumb: ThumbCalibration) -> np.ndarray:
+    """Shape (n_segments, 2): cos and sin of every segment's psi (0 outside the thumb)."""
+    turns = np.zeros((len(SEGMENTS), 2))
+    turns[:, 0] = 1.0
+    for s, psi in thumb.psi.items():
+        turns[SEGMENTS.index(s)] = np.cos(psi), np.sin(psi)
+    return turns
+
+
+@typed_kernel(
+    numba.void(MARKER_TUPLE, numba.float64, numba.int64, numba.int64, numba.float64[:, :, ::1])
+)
+def gather_block(markers, flip_y, start, count, q):  # type: ignore[no-untyped-def]
+    """Frames ``start:start + count`` of every marker into ``q`` (n_markers, 3, count).
+
+    The y coordinate is multiplied by ``flip_y`` (-1 mirrors a left hand into a right one).
+    """
+    for m in range(len(markers)):
+        a = markers[m]
+        for i in range(count):
+            q[m, 0, i] = a[start + i, 0]
+            q[m, 1, i] = a[start + i, 1] * flip_y
+            q[m, 2, i] = a[start + i, 2]
+
+
+@kernel
+def _put_axes(r, s, i, y0, y1, y2, u0, u1, u2):  # type: ignore[no-untyped-def]
+    # X = unit(Y x aux), Y = unit(y), Z = X x Y, as r[s, component, axis, i].
+    x0 = y1 * u2 - y2 * u1
+    x1 = y2 * u0 - y0 * u2
+    x2 = y0 * u1 - y1 * u0
+    nx = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    ny = np.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    x0, x1, x2 = x0 / nx, x1 / nx, x2 / nx
+    y0, y1, y2 = y0 / ny, y1 / ny, y2 / ny
+    r[s, 0, 0, i], r[s, 1, 0, i], r[s, 2, 0, i] = x0, x1, x2
+    r[s, 0, 1, i], r[s, 1, 1, i], r[s, 2, 1, i] = y0, y1, y2
+    r[s, 0, 2, i] = x1 * y2 - x2 * y1
+    r[s, 1, 2, i] = x2 * y0 - x0 * y2
+    r[s, 2, 2, i] = x0 * y1 - x1 * y0
+
+
+@kernel
+def block_axes(q, count, table, turns, r):  # type: ignore[no-untyped-def]
+    """Axes of every segment for the ``count`` frames of ``q``, into ``r`` (S, 3, 3, count).
+
+    ``r[s, c, k, i]`` is component c of axis k (0 X, 1 Y, 2 Z) of segment s at frame i:
+    the columns of the segment's rotation matrix. NaN propagates from missing markers.
+    """
+    for s in range(table.shape[0]):
+        a, b, kind, c, d = table[s, 0], table[s, 1], table[s, 2], table[s, 3], table[s, 4]
+        if kind == 2:  # aux: Z axis of segment c
+            for i in range(count):
+                _put_axes(
+                    r, s, i,
+                    q[a, 0, i] - q[b, 0, i], q[a, 1, i] - q[b, 1, i], q[a, 2, i] - q[b, 2, i],
+                    r[c, 0, 2, i], r[c, 1, 2, i], r[c, 2, 2, i],
+                )  # fmt: skip
+        else:
+            for i in range(count):
+                _put_axes(
+                    r, s, i,
+                    q[a, 0, i] - q[b, 0, i], q[a, 1, i] - q[b, 1, i], q[a, 2, i] - q[b, 2, i],
+                    q[c, 0, i] - q[d, 0, i], q[c, 1, i] - q[d, 1, i], q[c, 2, i] - q[d, 2, i],
+                )  # fmt: skip
+        if kind == 1:  # thumb: turn X and Z about Y by psi
+            co, si = turns[s, 0], turns[s, 1]
+            for c_ in range(3):
+                for i in range(count):
+                    x, z = r[s, c_, 0, i], r[s, c_, 2, i]
+                    r[s, c_, 0, i] = co * x - si * z
+                    r[s, c_, 2, i] = si * x + co * z
 
 
 def segment_axes(points: Points, thumb: ThumbCalibration) -> np.ndarray:
-    """Axes of every segment of a task capture, component-first.
+    """Rotation matrices of every segment at every frame of a capture.
 
     Parameters
     ----------
@@ -263,38 +345,13 @@ def segment_axes(points: Points, thumb: ThumbCalibration) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (3, 3, n_segments, n_frames)
-        ``axes[a, c, s, t]`` is component c of axis a (0 X, 1 Y, 2 Z) of segment
-        ``SEGMENTS[s]`` at frame t.
+    ndarray, shape (n_frames, n_segments, 3, 3)
+        Columns are the X, Y, Z axes of ``SEGMENTS[s]``.
     """
-    order = list(dict.fromkeys(m for s in SEGMENTS for m in SEGMENT_MARKERS[s]))
-    where = {m: i for i, m in enumerate(order)}
-    n = len(next(iter(points.values())))
-    p = np.empty((3, len(order), n))
-    for i, m in enumerate(order):
-        p[:, i, :] = points[m].T
-
-    def take(names: list[str]) -> np.ndarray:
-        return p[:, [where[m] for m in names]]
-
-    out = np.empty((3, 3, len(SEGMENTS), n))
-    vec = list(VECTOR_AUX_SEGMENTS.values())
-    y_dir = take([s[0] for s in vec]) - take([s[1] for s in vec])
-    y_dir[:, 0] *= -1.0  # wrist: Y = FRA - WRC, FRA being the proximal marker
-    _axes_c(y_dir, take([s[2] for s in vec]) - take([s[3] for s in vec]), out[:, :, :_N_VEC])
-
-    th = list(THUMB_SEGMENTS.values())
-    aux = (p[:, where["MCP1B"]] - p[:, where["MCP1A"]])[:, None, :]
-    thumb_axes = out[:, :, _N_VEC : _N_VEC + _N_THUMB]
-    _axes_c(take([s[0] for s in th]) - take([s[1] for s in th]), aux, thumb_axes)
-    psi = np.array([thumb.psi[s] for s in THUMB_SEGMENTS])[None, :, None]
-    c, s_ = np.cos(psi), np.sin(psi)
-    x, z = thumb_axes[0].copy(), thumb_axes[2].copy()
-    thumb_axes[0] = c * x - s_ * z
-    thumb_axes[2] = s_ * x + c * z
-
-    zs = list(Z_AUX_SEGMENTS.values())
-    z_aux = out[2][:, _Z_PARENT]
-    y_dir = take([s[0] for s in zs]) - take([s[1] for s in zs])
-    _axes_c(y_dir, z_aux, out[:, :, _N_VEC + _N_THUMB :])
-    return out
+    markers = marker_arrays(points)
+    n = len(markers[0])
+    q = np.empty((len(markers), 3, n))
+    gather_block(markers, 1.0, 0, n, q)
+    r = np.empty((len(SEGMENTS), 3, 3, n))
+    block_axes(q, n, SEGMENT_TABLE, thumb_turns(thumb), r)
+    return np.ascontiguousarray(r.transpose(3, 0, 1, 2))

@@ -17,19 +17,27 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from kinematics import angles as dictionary
 from kinematics import euler
 from kinematics.frames import (
+    MARKER_TUPLE,
     ORIGIN_MARKERS,
     SEGMENT_MARKERS,
+    SEGMENT_TABLE,
     SEGMENTS,
     ThumbCalibration,
+    block_axes,
     calibrate_thumb,
+    gather_block,
     homogeneous,
+    marker_arrays,
     segment_axes,
+    thumb_turns,
 )
+from kinematics.jit import typed_kernel
 
 #: (joint, proximal segment, distal segment, reference capture) of every hand joint.
 JOINTS = dictionary.HAND_JOINTS
@@ -87,10 +95,8 @@ def _frames_of_pose(
     itself, since psi is measured there as exactly that turn.
     """
     pts = {n: np.asarray(p, dtype=float)[None, :] for n, p in pose.items()}
-    axes = segment_axes(pts, thumb)[..., 0]  # (axis, component, segment)
-    return {
-        s: homogeneous(axes[:, :, i].T, pts[ORIGIN_MARKERS[s]][0]) for i, s in enumerate(SEGMENTS)
-    }
+    axes = segment_axes(pts, thumb)[0]  # (segment, component, axis)
+    return {s: homogeneous(axes[i], pts[ORIGIN_MARKERS[s]][0]) for i, s in enumerate(SEGMENTS)}
 
 
 def build_reference(
@@ -152,34 +158,47 @@ class HandAngles:
     singular: dict[str, np.ndarray]
 
 
-#: Frames per block: the kernel's temporaries for one block stay in the CPU caches, which
-#: is several times faster than streaming whole-trial temporaries through memory.
-BLOCK_FRAMES = 1024
+#: Frames per block inside the kernel: a block's markers and segment axes stay in the CPU
+#: caches.
+BLOCK_FRAMES = 512
+#: Frames per call of the inverse trigonometric functions on the kernel's output.
+TRIG_FRAMES = 4096
+
+#: (proximal, distal) segment indices of every joint, in JOINTS order.
+_JOINT_SEGMENTS = np.array([(SEGMENTS.index(p), SEGMENTS.index(d)) for _, p, d, _ in JOINTS])
 
 
-def hand_angles(points: Mapping[str, np.ndarray], reference: HandReference) -> HandAngles:
+def hand_angles(
+    points: Mapping[str, np.ndarray], reference: HandReference, *, mirror: bool = False
+) -> HandAngles:
     """Reference-compensated ZXY angles of every hand joint.
 
     Parameters
     ----------
     points : mapping of str to ndarray, shape (n_frames, 3)
-        Canonical markers in right-hand space, millimetres (NaN where missing).
+        Canonical markers, millimetres (NaN where missing), in right-hand space or, with
+        ``mirror``, of a left hand still in the lab (mirrored on the fly, as
+        :func:`kinematics.frames.mirror` does).
     reference : HandReference
     """
-    n = len(next(iter(points.values())))
-    out = np.empty((3, len(JOINTS), n))
-    singular = np.zeros((len(JOINTS), n), dtype=bool)
+    markers = marker_arrays(points)
+    n = len(markers[0])
     r_ref = np.stack([reference.joint_transforms[j][:3, :3] for j, _, _, _ in JOINTS])
-    for start in range(0, n, BLOCK_FRAMES):  # blocks of frames, vectorised within
-        block = slice(start, start + BLOCK_FRAMES)
-        _angles_block(
-            {m: p[block] for m, p in points.items()},
-            reference.thumb,
-            r_ref,
-            out[:, :, block],
-            singular[:, block],
+    turns = thumb_turns(reference.thumb)
+    flip_y = -1.0 if mirror else 1.0
+    out = np.empty((3, len(JOINTS), n))
+    singular = np.empty((len(JOINTS), n), dtype=bool)
+    entries = np.empty((7, len(JOINTS), min(n, TRIG_FRAMES)))
+    for start in range(0, n, TRIG_FRAMES):
+        stop = min(n, start + TRIG_FRAMES)
+        e = entries[:, :, : stop - start]
+        _compensated_entries(
+            markers, flip_y, start, SEGMENT_TABLE, turns, _JOINT_SEGMENTS, r_ref, BLOCK_FRAMES, e
         )
-    np.degrees(out, out=out)
+        gamma, alpha, beta, singular[:, start:stop] = euler._decompose(*e)
+        np.degrees(gamma, out=out[0, :, start:stop])
+        np.degrees(alpha, out=out[1, :, start:stop])
+        np.degrees(beta, out=out[2, :, start:stop])
     values: dict[str, np.ndarray] = {}
     flags: dict[str, np.ndarray] = {}
     for i, (j, _, _, _) in enumerate(JOINTS):
@@ -189,34 +208,62 @@ def hand_angles(points: Mapping[str, np.ndarray], reference: HandReference) -> H
     return HandAngles(values=values, singular=flags)
 
 
-_P_IDX = np.array([SEGMENTS.index(p) for _, p, _, _ in JOINTS])
-_D_IDX = np.array([SEGMENTS.index(d) for _, _, d, _ in JOINTS])
-
-
-def _angles_block(
-    points: Mapping[str, np.ndarray],
-    thumb: ThumbCalibration,
-    r_ref: np.ndarray,
-    out: np.ndarray,
-    singular: np.ndarray,
-) -> None:
-    """Radians (gamma, alpha, beta) of every joint for one block, written into ``out``."""
-    axes = segment_axes(points, thumb)  # (3 axes, 3 components, S, n)
-    ap = axes[:, :, _P_IDX]  # (3, 3, J, n)
-    ad = axes[:, :, _D_IDX]
-    # Column i of A = R_prox @ R_ref, as (3 components, J, n): A[:, i] = sum_l R_ref[l, i] axis_l.
-    cols = [
-        r_ref[:, 0, i, None] * ap[0] + r_ref[:, 1, i, None] * ap[1] + r_ref[:, 2, i, None] * ap[2]
-        for i in range(3)
-    ]
-
-    def rc(i: int, k: int) -> np.ndarray:
-        # Entry (i, k) of the compensated rotation A^T @ R_dist: column i of A . axis k.
-        a, d = cols[i], ad[k]
-        return a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-
-    gamma, alpha, beta, sing = euler._decompose(
-        rc(0, 0), rc(1, 0), rc(0, 1), rc(1, 1), rc(2, 0), rc(2, 1), rc(2, 2)
+@typed_kernel(
+    numba.void(
+        MARKER_TUPLE,
+        numba.float64,
+        numba.int64,
+        numba.int64[:, ::1],
+        numba.float64[:, ::1],
+        numba.int64[:, ::1],
+        numba.float64[:, :, ::1],
+        numba.int64,
+        numba.float64[:, :, :],
     )
-    out[0], out[1], out[2] = gamma, alpha, beta
-    singular[...] = sing
+)
+def _compensated_entries(markers, flip_y, first, table, turns, joints, r_ref, block, out):  # type: ignore[no-untyped-def]
+    """Entries r00, r10, r01, r11, r20, r21, r22 of every joint's compensated rotation.
+
+    Frames ``first:first + n`` into ``out`` (7, n_joints, n), ``block`` frames at a time.
+    The compensated rotation is ``(R_prox @ R_ref)^T @ R_dist``: entry (i, k) is column i
+    of ``R_prox @ R_ref`` dotted with axis k of the distal segment.
+    """
+    n = out.shape[2]
+    q = np.empty((len(markers), 3, block))
+    r = np.empty((table.shape[0], 3, 3, block))
+    for start in range(0, n, block):
+        count = min(block, n - start)
+        gather_block(markers, flip_y, first + start, count, q)
+        block_axes(q, count, table, turns, r)
+        for j in range(joints.shape[0]):
+            p, d = joints[j, 0], joints[j, 1]
+            # R_ref entries as scalars: loads through the array would be repeated in the
+            # loop (the compiler cannot tell they are not written) and stop vectorisation.
+            f00, f01, f02 = r_ref[j, 0, 0], r_ref[j, 0, 1], r_ref[j, 0, 2]
+            f10, f11, f12 = r_ref[j, 1, 0], r_ref[j, 1, 1], r_ref[j, 1, 2]
+            f20, f21, f22 = r_ref[j, 2, 0], r_ref[j, 2, 1], r_ref[j, 2, 2]
+            for i in range(count):
+                # aci: component c of column i of R_prox @ R_ref
+                px0, px1, px2 = r[p, 0, 0, i], r[p, 1, 0, i], r[p, 2, 0, i]
+                py0, py1, py2 = r[p, 0, 1, i], r[p, 1, 1, i], r[p, 2, 1, i]
+                pz0, pz1, pz2 = r[p, 0, 2, i], r[p, 1, 2, i], r[p, 2, 2, i]
+                a00 = px0 * f00 + py0 * f10 + pz0 * f20
+                a10 = px1 * f00 + py1 * f10 + pz1 * f20
+                a20 = px2 * f00 + py2 * f10 + pz2 * f20
+                a01 = px0 * f01 + py0 * f11 + pz0 * f21
+                a11 = px1 * f01 + py1 * f11 + pz1 * f21
+                a21 = px2 * f01 + py2 * f11 + pz2 * f21
+                a02 = px0 * f02 + py0 * f12 + pz0 * f22
+                a12 = px1 * f02 + py1 * f12 + pz1 * f22
+                a22 = px2 * f02 + py2 * f12 + pz2 * f22
+                dx0, dx1, dx2 = r[d, 0, 0, i], r[d, 1, 0, i], r[d, 2, 0, i]
+                dy0, dy1, dy2 = r[d, 0, 1, i], r[d, 1, 1, i], r[d, 2, 1, i]
+                dz0, dz1, dz2 = r[d, 0, 2, i], r[d, 1, 2, i], r[d, 2, 2, i]
+                t = start + i
+                out[0, j, t] = a00 * dx0 + a10 * dx1 + a20 * dx2  # r00
+                out[1, j, t] = a01 * dx0 + a11 * dx1 + a21 * dx2  # r10
+                out[2, j, t] = a00 * dy0 + a10 * dy1 + a20 * dy2  # r01
+                out[3, j, t] = a01 * dy0 + a11 * dy1 + a21 * dy2  # r11
+                out[4, j, t] = a02 * dx0 + a12 * dx1 + a22 * dx2  # r20
+                out[5, j, t] = a02 * dy0 + a12 * dy1 + a22 * dy2  # r21
+                out[6, j, t] = a02 * dz0 + a12 * dz1 + a22 * dz2  # r22

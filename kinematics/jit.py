@@ -20,4 +20,17 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def kernel(fn: F) -> F:
     """Compile ``fn`` with the library's options (see the module docstring)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[no-any-return]
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+
+
+def typed_kernel(signature: Any) -> Callable[[F], F]:
+    """:func:`kernel` with an explicit signature, compiled (or loaded from the cache) at import.
+
+    For kernels whose arguments numba would otherwise type differently from call to call,
+    such as a tuple of arrays some of which are contiguous and some strided views.
+    """
+
+    def wrap(fn: F) -> F:
+        return numba.njit(signature, cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+
+    return wrap

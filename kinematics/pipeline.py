@@ -310,8 +310,7 @@ def _task_result(
 ) -> TaskResult:
     capture = m.capture
     points, masks, qc = _prepare_task(m, mode, options)
-    right = mirror(points) if side == "left" else points
-    hand = compute_hand_angles(right, reference)
+    hand = compute_hand_angles(points, reference, mirror=side == "left")
     arm = arm_angles(capture, side=side, subject=m.map.subject, mapping=_arm_mapping(options))
     n = capture.n_frames
     columns: dict[str, np.ndarray] = {}
