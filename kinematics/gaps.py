@@ -26,11 +26,13 @@ for the whole filter to have its half-power (-3 dB) point at ``cutoff_hz``:
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import butter, sosfiltfilt
 
 from kinematics.errors import KinematicsInputError
+from kinematics.jit import kernel
 
 SPLINE_WINDOW = 8
 """Valid samples taken on each side of a gap for its spline."""
@@ -69,6 +71,55 @@ def missing_samples(points: np.ndarray) -> np.ndarray:
     length-3 axis, which is several times slower on long trials.
     """
     return np.isnan(points[..., 0]) | np.isnan(points[..., 1]) | np.isnan(points[..., 2])
+
+
+def stack_markers(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Markers side by side, time-first, and which of their samples are missing.
+
+    Parameters
+    ----------
+    arrays : list of ndarray, shape (n_frames, 3)
+        float64 positions (contiguous arrays or strided views of a file's columns).
+
+    Returns
+    -------
+    points : ndarray, shape (n_frames, n_markers, 3)
+        A new array; a sample with any coordinate NaN is NaN in all three.
+    missing : ndarray of bool, shape (n_frames, n_markers)
+    """
+    n = len(arrays[0]) if arrays else 0
+    points = np.empty((n, len(arrays), 3))
+    missing = np.empty((n, len(arrays)), dtype=bool)
+    # One compiled call per kind of array (layout, writeable), each with a tuple of one type.
+    groups: dict[object, list[int]] = {}
+    for i, a in enumerate(arrays):
+        groups.setdefault(numba.typeof(a), []).append(i)
+    for idx in groups.values():
+        _gather(tuple(arrays[i] for i in idx), np.array(idx), points, missing)
+    return points, missing
+
+
+@kernel
+def _gather(arrays, columns, points, missing):  # type: ignore[no-untyped-def]
+    # Frame by frame: the markers of one frame usually sit side by side in the file's rows.
+    for t in range(points.shape[0]):
+        for k in range(len(arrays)):
+            a, m = arrays[k], columns[k]
+            x, y, z = a[t, 0], a[t, 1], a[t, 2]
+            gone = np.isnan(x) or np.isnan(y) or np.isnan(z)
+            missing[t, m] = gone
+            if gone:
+                x = y = z = np.nan
+            points[t, m, 0], points[t, m, 1], points[t, m, 2] = x, y, z
+
+
+@kernel
+def has_complete_sample(a: np.ndarray) -> bool:
+    """True when some row of ``a`` (n_frames, 3) has no NaN."""
+    for t in range(a.shape[0]):
+        if not (np.isnan(a[t, 0]) or np.isnan(a[t, 1]) or np.isnan(a[t, 2])):
+            return True
+    return False
 
 
 def gap_stats(missing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -110,18 +161,38 @@ def fill_gaps(points: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]
     KinematicsInputError
         Bad shape, or ``max_gap`` not a non-negative integer.
     """
+    shape = np.shape(points)
+    work = _as_markers(points, "fill_gaps")
+    missing = missing_samples(work)
+    work[missing] = np.nan
+    mask = fill_in_place(work, missing, max_gap)
+    return work.reshape(shape), mask.reshape(shape[:-1])
+
+
+def fill_in_place(work: np.ndarray, missing: np.ndarray, max_gap: int) -> np.ndarray:
+    """:func:`fill_gaps` on an array it may overwrite, as :func:`stack_markers` returns it.
+
+    Parameters
+    ----------
+    work : ndarray, shape (n_frames, n_markers, 3)
+        float64, NaN in all three coordinates of every missing sample; filled in place.
+    missing : ndarray of bool, shape (n_frames, n_markers)
+    max_gap : int
+        Longest gap filled, in frames (checked by :func:`fill_gaps`).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_frames, n_markers)
+        True where a sample was filled.
+    """
     if isinstance(max_gap, bool) or not isinstance(max_gap, int | np.integer) or max_gap < 0:
         raise KinematicsInputError(
             f"max-gap option: expected a whole number of frames >= 0; found {max_gap!r}"
         )
-    shape = np.shape(points)
-    work = _as_markers(points, "fill_gaps")
     n_frames = work.shape[0]
-    missing = missing_samples(work)
-    work[missing] = np.nan
     mask = np.zeros(missing.shape, dtype=bool)
     if max_gap == 0 or not missing.any():
-        return work.reshape(shape), mask.reshape(shape[:-1])
+        return mask
 
     marker, starts, stops = _runs(missing)
     keep = (starts > 0) & (stops < n_frames) & (stops - starts <= max_gap)
@@ -160,7 +231,7 @@ def fill_gaps(points: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]
         spline = CubicSpline(frames.astype(np.float64), work[frames, m], axis=0)
         work[start:stop, m] = spline(np.arange(start, stop, dtype=np.float64))
         mask[start:stop, m] = True
-    return work.reshape(shape), mask.reshape(shape[:-1])
+    return mask
 
 
 def lowpass(points: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4) -> np.ndarray:

@@ -41,6 +41,7 @@ import numpy as np
 
 from kinematics.capture import Capture, Channel
 from kinematics.errors import KinematicsInputError
+from kinematics.gaps import has_complete_sample
 
 THUMB: tuple[str, ...] = ("CMC1", "MCP1A", "MCP1B", "IP1", "FT1")
 FINGER_MARKERS: dict[int, tuple[str, ...]] = {
@@ -90,8 +91,8 @@ class MarkerMap:
     subject : str
         Subject prefix of the chosen subject (``""`` when the labels have none).
     points : dict of str to ndarray, shape (n_frames, 3)
-        Canonical name -> positions in mm (float64 copies; NaN where missing), in the
-        order of :data:`HAND_MARKERS`.
+        Canonical name -> positions in mm (float64, NaN where missing), in the order of
+        :data:`HAND_MARKERS`: read-only views of the capture's arrays (no copy).
     labels : dict of str to str
         Canonical name -> the label as the file has it.
     unmatched : tuple of str
@@ -377,7 +378,8 @@ def map_markers(
         if canon not in selected:
             continue
         ch = selected[canon]
-        values = np.array(ch.values, dtype=np.float64, copy=True)
+        values = np.asarray(ch.values, dtype=np.float64).view()
+        values.flags.writeable = False  # a view of the capture: protect it
         if values.shape != (capture.n_frames, 3):
             raise KinematicsInputError(
                 f"{capture.source}: marker {ch.label!r} has values of shape {values.shape}; "
@@ -439,7 +441,7 @@ def _has_data(points: Mapping[str, np.ndarray], name: str) -> bool:
     if name not in points:
         return False
     values = np.asarray(points[name], dtype=np.float64)
-    return bool(np.any(~np.isnan(values).any(axis=-1)))
+    return values.ndim == 2 and values.shape[1] == 3 and bool(has_complete_sample(values))
 
 
 def _check_cmc34_mode(mode: str) -> None:

@@ -267,10 +267,13 @@ def _prepare_task(
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, object]]:
     """Gap-filled (and filtered) canonical markers of a task, fill masks and marker QC."""
     names = [n for n in markers.HAND_MARKERS if n in m.map.points]
-    raw = np.stack([m.map.points[n] for n in names], axis=1)  # (n, M, 3)
-    filled_pts, filled_mask = gaps.fill_gaps(raw, options.max_gap)
+    filled_pts, missing_raw = gaps.stack_markers([m.map.points[n] for n in names])
+    missing, longest = gaps.gap_stats(missing_raw)
+    filled_mask = gaps.fill_in_place(filled_pts, missing_raw, options.max_gap)
+    left = (missing_raw & ~filled_mask).sum(axis=0)
     if options.lowpass_hz:
         filled_pts = gaps.lowpass(filled_pts, m.capture.rate_hz, options.lowpass_hz)
+        left = gaps.missing_samples(filled_pts).sum(axis=0)
         if filled_mask.any():
             # The filter spreads a filled sample over its neighbours: flag those too, over
             # about half a cutoff period each side (where the zero-lag response has decayed).
@@ -279,8 +282,6 @@ def _prepare_task(
             filled_mask = ndimage.binary_dilation(filled_mask, structure=structure)
     points = {n: filled_pts[:, i] for i, n in enumerate(names)}
     masks = {n: filled_mask[:, i] for i, n in enumerate(names)}
-    missing, longest = gaps.gap_stats(gaps.missing_samples(raw))
-    left = gaps.missing_samples(filled_pts).sum(axis=0)
     filled_frames = filled_mask.sum(axis=0)
     qc_markers = [
         {

@@ -107,11 +107,13 @@ def test_it_prefers_a_measured_mcp3_over_rfin():
     assert mm.unmatched == ("S:RFIN",)
 
 
-def test_its_points_are_copies_of_the_capture_arrays():
+def test_its_points_are_read_only_views_of_the_capture_arrays():
     cap = make_capture(["CMC2", "RWRA"])
     mm = map_markers(cap, side="right")
-    mm.points["CMC2"][:] = -1.0
+    with pytest.raises(ValueError, match="read-only"):
+        mm.points["CMC2"][:] = -1.0
     np.testing.assert_array_equal(cap.markers[0].values, values_for(0))
+    assert cap.markers[0].values.flags.writeable
 
 
 def test_it_picks_the_subject_with_the_most_hand_markers():
