@@ -188,17 +188,27 @@ def hand_angles(
     flip_y = -1.0 if mirror else 1.0
     out = np.empty((3, len(JOINTS), n))
     singular = np.empty((len(JOINTS), n), dtype=bool)
-    entries = np.empty((7, len(JOINTS), min(n, TRIG_FRAMES)))
+    args = np.empty((5, len(JOINTS), min(n, TRIG_FRAMES)))
     for start in range(0, n, TRIG_FRAMES):
         stop = min(n, start + TRIG_FRAMES)
-        e = entries[:, :, : stop - start]
-        _compensated_entries(
-            markers, flip_y, start, SEGMENT_TABLE, turns, _JOINT_SEGMENTS, r_ref, BLOCK_FRAMES, e
+        a = args[:, :, : stop - start]
+        _zxy_arguments(
+            markers,
+            flip_y,
+            start,
+            SEGMENT_TABLE,
+            turns,
+            _JOINT_SEGMENTS,
+            r_ref,
+            BLOCK_FRAMES,
+            euler.GIMBAL_TOLERANCE**2,
+            a,
+            singular[:, start:stop],
         )
-        gamma, alpha, beta, singular[:, start:stop] = euler._decompose(*e)
-        np.degrees(gamma, out=out[0, :, start:stop])
-        np.degrees(alpha, out=out[1, :, start:stop])
-        np.degrees(beta, out=out[2, :, start:stop])
+        np.arctan2(a[3], a[4], out=out[0, :, start:stop])  # gamma
+        np.arcsin(a[0], out=out[1, :, start:stop])  # alpha
+        np.arctan2(a[1], a[2], out=out[2, :, start:stop])  # beta
+    np.degrees(out, out=out)
     values: dict[str, np.ndarray] = {}
     flags: dict[str, np.ndarray] = {}
     for i, (j, _, _, _) in enumerate(JOINTS):
@@ -218,15 +228,20 @@ def hand_angles(
         numba.int64[:, ::1],
         numba.float64[:, :, ::1],
         numba.int64,
+        numba.float64,
         numba.float64[:, :, :],
+        numba.bool_[:, :],
     )
 )
-def _compensated_entries(markers, flip_y, first, table, turns, joints, r_ref, block, out):  # type: ignore[no-untyped-def]
-    """Entries r00, r10, r01, r11, r20, r21, r22 of every joint's compensated rotation.
+def _zxy_arguments(markers, flip_y, first, table, turns, joints, r_ref, block, tol2, out, singular):  # type: ignore[no-untyped-def]
+    """Arguments of the inverse trigonometric functions giving every joint's ZXY angles.
 
-    Frames ``first:first + n`` into ``out`` (7, n_joints, n), ``block`` frames at a time.
-    The compensated rotation is ``(R_prox @ R_ref)^T @ R_dist``: entry (i, k) is column i
-    of ``R_prox @ R_ref`` dotted with axis k of the distal segment.
+    For frames ``first:first + n``, into ``out`` (5, n_joints, n), ``block`` frames at a
+    time: ``alpha = asin(out[0])``, ``beta = atan2(out[1], out[2])``, ``gamma =
+    atan2(out[3], out[4])``, the decomposition of :func:`kinematics.euler.decompose_zxy`
+    (singular frames flagged in ``singular``, given beta = atan2(0, 1) = 0 and the whole
+    Z-Y turn to gamma). The compensated rotation is ``(R_prox @ R_ref)^T @ R_dist``: entry
+    (i, k) is column i of ``R_prox @ R_ref`` dotted with axis k of the distal segment.
     """
     n = out.shape[2]
     q = np.empty((len(markers), 3, block))
@@ -260,10 +275,18 @@ def _compensated_entries(markers, flip_y, first, table, turns, joints, r_ref, bl
                 dy0, dy1, dy2 = r[d, 0, 1, i], r[d, 1, 1, i], r[d, 2, 1, i]
                 dz0, dz1, dz2 = r[d, 0, 2, i], r[d, 1, 2, i], r[d, 2, 2, i]
                 t = start + i
-                out[0, j, t] = a00 * dx0 + a10 * dx1 + a20 * dx2  # r00
-                out[1, j, t] = a01 * dx0 + a11 * dx1 + a21 * dx2  # r10
-                out[2, j, t] = a00 * dy0 + a10 * dy1 + a20 * dy2  # r01
-                out[3, j, t] = a01 * dy0 + a11 * dy1 + a21 * dy2  # r11
-                out[4, j, t] = a02 * dx0 + a12 * dx1 + a22 * dx2  # r20
-                out[5, j, t] = a02 * dy0 + a12 * dy1 + a22 * dy2  # r21
-                out[6, j, t] = a02 * dz0 + a12 * dz1 + a22 * dz2  # r22
+                r00 = a00 * dx0 + a10 * dx1 + a20 * dx2
+                r10 = a01 * dx0 + a11 * dx1 + a21 * dx2
+                r01 = a00 * dy0 + a10 * dy1 + a20 * dy2
+                r11 = a01 * dy0 + a11 * dy1 + a21 * dy2
+                r20 = a02 * dx0 + a12 * dx1 + a22 * dx2
+                r21 = a02 * dy0 + a12 * dy1 + a22 * dy2
+                r22 = a02 * dz0 + a12 * dz1 + a22 * dz2
+                # clip to [-1, 1] (rounding can step past it); NaN stays NaN
+                out[0, j, t] = 1.0 if r21 > 1.0 else (-1.0 if r21 < -1.0 else r21)
+                sing = r20 * r20 + r22 * r22 < tol2
+                singular[j, t] = sing
+                if sing:
+                    out[1, j, t], out[2, j, t], out[3, j, t], out[4, j, t] = 0.0, 1.0, r10, r00
+                else:
+                    out[1, j, t], out[2, j, t], out[3, j, t], out[4, j, t] = -r20, r22, -r01, r11

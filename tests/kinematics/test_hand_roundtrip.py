@@ -190,3 +190,24 @@ def test_angles_do_not_change_when_the_files_give_positions_in_metres(tmp_path):
         assert read[role].units == "m"
     in_metres = pipeline.process_session(read["ref1"], read["ref2"], [read["task"]], OPTIONS)
     np.testing.assert_allclose(in_metres.tasks[0].angles.values, _process(sim).values, atol=1e-4)
+
+
+@pytest.mark.parametrize("hand", ["right", "left"])
+def test_a_marker_missing_blanks_exactly_the_joints_built_on_it(hand):
+    from kinematics.hand import JOINT_MARKERS, JOINTS, angle_names
+
+    sim = simulate_session(seed=6, hand=hand, duration_s=2.0)
+    frames = slice(40, 60)
+    # Longer than the default max gap, so the marker stays missing.
+    table = _process(sim, replace(OPTIONS, max_gap=5), _with_gap(sim.task, "PIP2", frames))
+    inside = np.zeros(table.values.shape[0], bool)
+    inside[frames] = True
+    outside = ~inside
+    for joint, _, _, _ in JOINTS:
+        for name in angle_names(joint):
+            column = table.column(name)
+            assert np.isfinite(column[outside]).all(), name
+            if "PIP2" in JOINT_MARKERS[joint]:
+                assert np.isnan(column[inside]).all(), name
+            else:
+                assert np.isfinite(column[inside]).all(), name
