@@ -169,7 +169,11 @@ _JOINT_SEGMENTS = np.array([(SEGMENTS.index(p), SEGMENTS.index(d)) for _, p, d, 
 
 
 def hand_angles(
-    points: Mapping[str, np.ndarray], reference: HandReference, *, mirror: bool = False
+    points: Mapping[str, np.ndarray],
+    reference: HandReference,
+    *,
+    mirror: bool = False,
+    out: np.ndarray | None = None,
 ) -> HandAngles:
     """Reference-compensated ZXY angles of every hand joint.
 
@@ -180,13 +184,17 @@ def hand_angles(
         ``mirror``, of a left hand still in the lab (mirrored on the fly, as
         :func:`kinematics.frames.mirror` does).
     reference : HandReference
+    out : ndarray, shape (n_joints, 3, n_frames), optional
+        Where to write the angles (joints in :data:`JOINTS` order, then F/E, Ab/Ad, axial);
+        the returned values are views of it.
     """
     markers = marker_arrays(points)
     n = len(markers[0])
     r_ref = np.stack([reference.joint_transforms[j][:3, :3] for j, _, _, _ in JOINTS])
     turns = thumb_turns(reference.thumb)
     flip_y = -1.0 if mirror else 1.0
-    out = np.empty((3, len(JOINTS), n))
+    if out is None:
+        out = np.empty((len(JOINTS), 3, n))
     singular = np.empty((len(JOINTS), n), dtype=bool)
     args = np.empty((5, len(JOINTS), min(n, TRIG_FRAMES)))
     for start in range(0, n, TRIG_FRAMES):
@@ -205,15 +213,15 @@ def hand_angles(
             a,
             singular[:, start:stop],
         )
-        np.arctan2(a[3], a[4], out=out[0, :, start:stop])  # gamma
-        np.arcsin(a[0], out=out[1, :, start:stop])  # alpha
-        np.arctan2(a[1], a[2], out=out[2, :, start:stop])  # beta
+        np.arctan2(a[3], a[4], out=out[:, 0, start:stop])  # gamma
+        np.arcsin(a[0], out=out[:, 1, start:stop])  # alpha
+        np.arctan2(a[1], a[2], out=out[:, 2, start:stop])  # beta
     np.degrees(out, out=out)
     values: dict[str, np.ndarray] = {}
     flags: dict[str, np.ndarray] = {}
     for i, (j, _, _, _) in enumerate(JOINTS):
         fe, ab, ax = angle_names(j)
-        values[fe], values[ab], values[ax] = out[0, i], out[1, i], out[2, i]
+        values[fe], values[ab], values[ax] = out[i, 0], out[i, 1], out[i, 2]
         flags[j] = singular[i]
     return HandAngles(values=values, singular=flags)
 

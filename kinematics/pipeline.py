@@ -311,24 +311,29 @@ def _task_result(
 ) -> TaskResult:
     capture = m.capture
     points, masks, qc = _prepare_task(m, mode, options)
-    hand = compute_hand_angles(points, reference, mirror=side == "left")
     arm = arm_angles(capture, side=side, subject=m.map.subject, mapping=_arm_mapping(options))
     n = capture.n_frames
+    lead = [c for c in dictionary.MOT_ARM_COLUMNS if c in arm] or [
+        "wrist_flexion",
+        "wrist_deviation",
+    ]
+    # One column-major table: the hand angles are computed straight into their rows.
+    rows = np.empty((len(lead) + 3 * len(JOINTS), n))
+    hand_rows = rows[len(lead) :].reshape(len(JOINTS), 3, n)
+    hand = compute_hand_angles(points, reference, mirror=side == "left", out=hand_rows)
     columns: dict[str, np.ndarray] = {}
     fills: dict[str, np.ndarray] = {}
     no_fill = np.zeros(n, dtype=bool)
-    for col in dictionary.MOT_ARM_COLUMNS:
-        if col in arm:
-            columns[col], fills[col] = arm[col], no_fill
     wrist_source = "vicon" if arm else "uji"
-    if not arm:
-        # No Upper Limb outputs: the .mot wrist coordinates come from the UJI wrist.
-        for col, uji in (
-            ("wrist_flexion", "uji_wrist_flexion"),
-            ("wrist_deviation", "uji_wrist_deviation"),
-        ):
-            columns[col] = hand.values[uji]
+    for i, col in enumerate(lead):
+        if arm:
+            rows[i] = arm[col]
+            fills[col] = no_fill
+        else:
+            # No Upper Limb outputs: the .mot wrist coordinates come from the UJI wrist.
+            rows[i] = hand.values[f"uji_{col}"]
             fills[col] = _joint_fill("WRIST", masks, n)
+        columns[col] = rows[i]
     for joint, _, _, _ in JOINTS:
         flag = _joint_fill(joint, masks, n)
         for col in angle_names(joint):
@@ -340,8 +345,7 @@ def _task_result(
         frames=frames,
         time=(frames - capture.first_frame) / capture.rate_hz,
         names=names,
-        # Column-major: each column is copied in one contiguous run (the transpose is a view).
-        values=np.stack([columns[c] for c in names]).T,
+        values=rows.T,
         filled=np.stack([fills[c] for c in names]).T,
         mot_columns=mot,
     )
