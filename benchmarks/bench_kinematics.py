@@ -4,7 +4,12 @@ Prints, without asserting anything:
 - frames per second of the angle computation alone (canonical markers -> all hand angles),
 - the end-to-end ``process`` time (read Ref1, Ref2 and the task, compute, write .mot,
   _angles.csv, .trc and report.json) and its ratio to the time ``pandas.read_csv`` takes
-  just to parse the task file.
+  just to parse the task file,
+- the wall time of the command line ``python -m kinematics process`` on the same files, in a
+  new process: once with an empty kernel cache (numba compiles every kernel) and once with
+  the cache filled.
+
+Library figures are measured after a first call, so compilation is not in them.
 
 Usage: python benchmarks/bench_kinematics.py [--minutes 10] [--repeat 3]
 """
@@ -12,6 +17,9 @@ Usage: python benchmarks/bench_kinematics.py [--minutes 10] [--repeat 3]
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -19,7 +27,6 @@ from pathlib import Path
 import pandas as pd
 
 from kinematics import pipeline
-from kinematics.frames import mirror
 from kinematics.hand import hand_angles
 from kinematics.io import write_vicon_csv
 from kinematics.simulate import simulate_session
@@ -53,8 +60,10 @@ def main() -> None:
     options = pipeline.ProcessOptions()
     result = pipeline.process_session(sim.ref1, sim.ref2, [sim.task], options)
     task = result.tasks[0]
-    points = mirror(task.markers) if result.side == "left" else task.markers
-    t_angles = best_of(args.repeat, lambda: hand_angles(points, result.reference))
+    left = result.side == "left"
+    t_angles = best_of(
+        args.repeat, lambda: hand_angles(task.markers, result.reference, mirror=left)
+    )
     print(
         f"task: {n} frames, {len(sim.task.markers)} markers, "
         f"{len(sim.task.model_outputs)} model outputs"
@@ -90,11 +99,21 @@ def main() -> None:
         pipeline.write_outputs(res, Path(tmp) / "out")
         stages["write outputs"] = time.perf_counter() - t0
         t_total = best_of(args.repeat, end_to_end)
+        inputs = Path(tmp) / "in"
+        command = [sys.executable, "-m", "kinematics", "process", "--out", str(Path(tmp) / "cli")]
+        command += ["--ref1", str(inputs / "ref1.csv"), "--ref2", str(inputs / "ref2.csv")]
+        command += ["--task", str(task_file)]
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            t_cold = best_of(1, lambda: subprocess.run(command, env=env, check=True))
+            t_warm = best_of(args.repeat, lambda: subprocess.run(command, env=env, check=True))
 
     print(f"task file: {size_mb:.1f} MB; pandas.read_csv parse: {t_pandas:.3f} s")
     for k, v in stages.items():
         print(f"  {k}: {v:.3f} s")
     print(f"end-to-end process: {t_total:.3f} s = {t_total / t_pandas:.2f} x the parse floor")
+    print(f"command line, new process: {t_cold:.2f} s with an empty kernel cache, ", end="")
+    print(f"{t_warm:.2f} s with the cache filled")
     print(f"(stage figures are one run; totals are the best of {args.repeat})")
 
 

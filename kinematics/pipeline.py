@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from kinematics import __version__, gaps, markers
+from kinematics import __version__, cmc34, gaps, markers
 from kinematics import angles as dictionary
 from kinematics.arm import ArmMapping, arm_angles
 from kinematics.capture import Capture
@@ -119,7 +119,6 @@ class Problem:
 SIDES = ("auto", "right", "left")
 #: |Ab/Ad| (degrees) past which a frame is reported as near the ZXY singularity.
 NEAR_GIMBAL_DEG = 85.0
-CMC34_MODES = ("auto", "measured", "interpolate")
 
 
 def read(path: str | Path, *, name: str | None = None) -> Capture:
@@ -132,9 +131,9 @@ def read(path: str | Path, *, name: str | None = None) -> Capture:
 def _check_options(options: ProcessOptions) -> None:
     if options.side not in SIDES:
         raise KinematicsInputError(f"side {options.side!r}: expected one of {', '.join(SIDES)}")
-    if options.cmc34 not in CMC34_MODES:
+    if options.cmc34 not in cmc34.CMC34_MODES:
         raise KinematicsInputError(
-            f"cmc34 {options.cmc34!r}: expected one of {', '.join(CMC34_MODES)}"
+            f"cmc34 {options.cmc34!r}: expected one of {', '.join(cmc34.CMC34_MODES)}"
         )
     if options.max_gap < 0:
         raise KinematicsInputError(f"max gap {options.max_gap}: expected 0 or more frames")
@@ -221,9 +220,9 @@ def check_session(
     if problems:
         return problems
     try:
-        mode = markers.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
+        mode = cmc34.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
         for m in mapped:
-            markers.apply_cmc34(m.map.points, mode, source=m.capture.source)
+            cmc34.apply_cmc34(m.map.points, mode, source=m.capture.source)
         _reference(mapped, mode, side)
     except KinematicsInputError as exc:
         problems.append(Problem(_source_of(exc, roles), str(exc)))
@@ -245,7 +244,7 @@ def _arm_mapping(options: ProcessOptions) -> ArmMapping:
 
 
 def _static_pose(m: _Mapped, mode: str) -> StaticPose:
-    points, _ = markers.apply_cmc34(m.map.points, mode, source=m.capture.source)
+    points, _ = cmc34.apply_cmc34(m.map.points, mode, source=m.capture.source)
     return reduce_static(
         points, source=m.capture.source, role=m.role, required=markers.HAND_MARKERS
     )
@@ -298,7 +297,7 @@ def _prepare_task(
     cmc: dict[str, np.ndarray] = {
         k: points[k] for k in ("CMC2", "CMC3", "CMC4", "CMC5") if k in points
     }
-    cmc, provenance = markers.apply_cmc34(cmc, mode, source=m.capture.source)
+    cmc, provenance = cmc34.apply_cmc34(cmc, mode, source=m.capture.source)
     points.update(cmc)
     for n in ("CMC3", "CMC4"):
         if provenance.get(n) == "interpolated":
@@ -430,7 +429,7 @@ def process_session(
     roles = _roles(ref1, ref2, tasks)
     side = _resolve_side(roles, options, profile)
     mapped = [_map(role, c, side, profile) for role, c in roles]
-    mode = markers.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
+    mode = cmc34.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
     reference, s1, s2 = _reference(mapped, mode, side)
     results = tuple(
         _task_result(m, reference, mode, side, options, name)
