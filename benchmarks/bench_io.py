@@ -2,19 +2,26 @@
 
 Builds a synthetic Vicon Nexus CSV export (a Model Outputs section with 3 arm outputs, then
 a Trajectories section with 33 markers, CRLF, 1% of the samples missing) in a temporary
-directory, then prints, without asserting anything:
+directory, or takes the export given with ``--csv``, then prints, without asserting anything:
 
-- the parse time of ``pandas.read_csv`` (one call per section, ``skiprows`` past its header)
-  and of ``read_vicon_csv`` (the whole file, both sections), and their ratio;
+- the parse time of ``pandas.read_csv`` (one call per section, ``skiprows`` past its header;
+  with ``--csv``, the Trajectories section only) and of ``read_vicon_csv`` (the whole file,
+  both sections), and their ratio; read figures are the best of ``--repeat`` runs after a
+  first one;
+- the first ``read_vicon_csv`` in a new process, once with an empty kernel cache (numba
+  compiles the parser) and once with the cache filled, and the compilation time they imply;
 - the write times of ``write_mot`` (30 angle columns), ``write_trc`` (33 markers) and
   ``write_angles_csv`` (75 angles and their 75 fill flags), and the text formatting rate.
 
-Usage: python benchmarks/bench_io.py [--frames 60000] [--repeat 3]
+Usage: python benchmarks/bench_io.py [--frames 60000] [--repeat 3] [--csv PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -62,11 +69,72 @@ def pandas_parse(path: Path, n: int) -> None:
     pd.read_csv(path, skiprows=5 + n + 1 + 5, header=None)
 
 
+def header_lines(path: Path) -> int:
+    """Lines before the Trajectories data rows (title, rate, names, components, units)."""
+    with path.open(encoding="utf-8-sig") as fh:
+        lines = fh.read().splitlines()
+    start = next(i for i, line in enumerate(lines) if line.strip().startswith("Trajectories"))
+    return start + 5
+
+
+FIRST_READ = """
+import sys, time
+t0 = time.perf_counter()
+from kinematics.io.vicon_csv import read_vicon_csv
+t1 = time.perf_counter()
+read_vicon_csv(sys.argv[1])
+t2 = time.perf_counter()
+read_vicon_csv(sys.argv[1])
+print(t1 - t0, t2 - t1, time.perf_counter() - t2)
+"""
+
+
+def first_reads(csv: Path) -> list[list[float]]:
+    """(import, first read, second read) in a new process: empty kernel cache, then filled."""
+    runs = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for _ in range(2):
+            done = subprocess.run(
+                [sys.executable, "-c", FIRST_READ, str(csv)],
+                env=env,
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            runs.append([float(v) for v in done.stdout.split()])
+    return runs
+
+
+def report_reads(csv: Path, pandas_parse: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """Print the read figures of ``csv``; return the best read and pandas times."""
+    (_, t_compile, t_second), (_, t_cached, _) = first_reads(csv)
+    read_vicon_csv(csv)  # the kernels compiled or loaded, as in any later call
+    t_pandas = best_of(repeat, pandas_parse)
+    t_read = best_of(repeat, lambda: read_vicon_csv(csv))
+    print(f"pandas.read_csv (parse)   {t_pandas:7.3f} s")
+    print(f"read_vicon_csv            {t_read:7.3f} s   ratio to pandas {t_read / t_pandas:.2f}")
+    print(
+        f"first read, new process   {t_compile:7.3f} s compiling the kernels (compilation "
+        f"{t_compile - t_second:.2f} s), {t_cached:.3f} s with them cached"
+    )
+    return t_read, t_pandas
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--frames", type=int, default=60_000)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--csv", type=Path, help="a Vicon Nexus CSV export to read instead")
     args = parser.parse_args()
+    if args.csv is not None:
+        size = args.csv.stat().st_size / 1e6
+        print(f"{args.csv.name}: {size:.1f} MB")
+        skip = header_lines(args.csv)
+        report_reads(
+            args.csv, lambda: pd.read_csv(args.csv, skiprows=skip, header=None), args.repeat
+        )
+        return
     n = args.frames
     rng = np.random.default_rng(0)
     capture = synthetic_capture(n, rng)
@@ -79,12 +147,7 @@ def main() -> None:
         print(f"capture: {n} frames, 33 markers, 3 model outputs; CSV {size:.1f} MB")
         print(f"write_vicon_csv           {t_write_csv:7.3f} s")
 
-        t_pandas = best_of(args.repeat, lambda: pandas_parse(csv, n))
-        t_read = best_of(args.repeat, lambda: read_vicon_csv(csv))
-        print(f"pandas.read_csv (parse)   {t_pandas:7.3f} s")
-        print(
-            f"read_vicon_csv            {t_read:7.3f} s   ratio to pandas {t_read / t_pandas:.2f}"
-        )
+        t_read, t_pandas = report_reads(csv, lambda: pandas_parse(csv, n), args.repeat)
 
         time_s = (capture.frames - 1) / capture.rate_hz
         angles = np.cumsum(rng.normal(0, 0.2, (n, 75)), axis=0)

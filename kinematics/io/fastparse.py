@@ -1,63 +1,54 @@
-"""Vectorised parsing of comma-separated decimal text into a float64 matrix.
+"""Parsing of separated decimal text into a float64 matrix, by compiled loops over bytes.
 
 Motion-capture exports are tens of megabytes of short decimal numbers (``-276.862``,
-``1.59028E-15``) with empty cells for missing samples. Converting them one cell at a time
-in Python, or through ``np.loadtxt``, costs more than everything the pipeline does with the
-numbers afterwards, so this module parses them with whole-array numpy operations:
-
-1. find every separator (``,`` or tab, and ``\\n``); each cell is the bytes between two;
-2. copy every cell, left-aligned, into an 8- or 16-byte word (a strided view of the buffer
-   indexed by the cell starts), zero the bytes that belong to the next cells;
-3. turn the digits of each word into an integer with a SWAR reduction (three multiply, shift
-   and mask steps combine 8 decimal digits held in one 64-bit word), after moving the digits
-   in front of the decimal point one byte up so that the point's byte is filled;
-4. divide that exact integer by an exact power of ten, which rounds once: the result is the
-   correctly rounded float64, identical to ``float(text)``.
-
-Cells the fast path does not cover (exponents, more than 15 characters, ``nan``) take
-slower but still vectorised or per-cell routes; a cell that is not a number raises
-:class:`CellError` naming its row and column, which the readers turn into a
-:class:`~kinematics.errors.KinematicsInputError` naming the file and the line.
-
-The byte buffer handed to these functions must be readable 32 bytes past ``stop``
-(see :func:`padded_buffer`), because every cell is read through a fixed-width window.
+``1.59028E-15``) with empty cells for missing samples; converting them in Python, or with
+``np.loadtxt``, costs more than everything the pipeline does with them afterwards. The
+kernel here (:func:`kinematics.jit.kernel`) reads a cell ``[+-]digits[.digits]`` of at most
+8 digits on each side from one or two 8-byte words: which bytes are digits, where the point
+is and where the cell ends come from a few additions and masks on the whole word. Any other
+cell goes through a loop over its bytes (spaces, sign, digits and point, exponent, ``nan``,
+``inf``). The digits make an exact integer ``m`` and the point and exponent a power of ten
+``10**e``: when ``m <= 2**53`` and ``|e| <= 22`` both are exact in float64, so ``m * 10**e``
+(or ``m / 10**-e``) rounds once and gives the correctly rounded value, the one
+``float(text)`` gives. The rare numbers outside that (more than 18 digits, larger powers of
+ten) are handed back to ``float()``; a cell that is not a number raises :class:`CellError`
+naming its row and column, which the readers turn into a
+:class:`~kinematics.errors.KinematicsInputError` naming the file and the line. A text of
+several megabytes is cut at line breaks into pieces of ``_CHUNK`` bytes that threads parse
+into their rows of one array (the kernels release the GIL).
 """
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PAD", "CellError", "PaddedText", "RowLengthError", "parse_rows"]
+from kinematics.jit import kernel
 
-PAD = 32  # bytes of readable padding the buffer needs after the text
+__all__ = ["PAD", "CellError", "PaddedText", "RowLengthError", "digit_lines_end", "parse_rows"]
 
-_NL, _CR, _DOT, _MINUS, _PLUS = 10, 13, 46, 45, 43
-_CHUNK = 1 << 19  # bytes of rows converted at a time (the work arrays stay in cache)
+PAD = 32  # zero bytes after the text in PaddedText.buf
 
-_U = np.uint64
-_M1, _M2, _M3 = _U(0x00FF00FF00FF00FF), _U(0x0000FFFF0000FFFF), _U(0xFFFFFFFF)
-_S8, _S16, _S32 = _U(8), _U(16), _U(32)
-_T10, _T100, _T1E4, _T1E8 = _U(10), _U(100), _U(10_000), _U(100_000_000)
-
-
-def _byte_masks() -> np.ndarray:
-    """Shape (17, 2) uint64: row n keeps the first n bytes of a 16-byte window."""
-    masks = np.zeros((17, 16), np.uint8)
-    for n in range(17):
-        masks[n, :n] = 0xFF
-    return masks.view(np.uint64).copy()
-
-
-_BYTEMASK = _byte_masks()
+_NL, _CR = 10, 13
+_CHUNK = 1 << 22  # bytes of rows one kernel call (one thread) parses
+_THREADS = min(os.cpu_count() or 1, 8)
+_DIGITS, _EXACT = 18, 2**53  # 18 digits fit in int64; integers up to 2**53 in float64
 _POW10 = 10.0 ** np.arange(23)  # exact in float64 up to 1e22
-_KEEP8 = np.append(_BYTEMASK[:9, 0], _BYTEMASK[8, 0])  # index 9 stands for "longer than 8"
-_KEEP_LO, _KEEP_HI = _BYTEMASK[:, 0].copy(), _BYTEMASK[:, 1].copy()  # words of a 16-byte mask
-_SIGNED_POW10 = np.concatenate([_POW10[:16], -_POW10[:16]])  # 10**k, then -10**k
-
-_NUMBER = re.compile(rb"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*|\s*[+-]?(nan|inf)\s*", re.I)
+_IPOW10 = np.array([10**k for k in range(9)], np.uint64)
+_BYTES = [np.uint64(0x0101010101010101 * b) for b in (1, _NL, 0x7F, 0x80, 0xF)]
+_ONES, _NL8, _LOW7, _HIGH, _LOW4 = _BYTES  # words with each byte set to one value
+# added to the low 7 bits of bytes, set the high bit of those at least 0x30, 0x3A, 0x2E, 0x2F
+_GE30, _GE3A, _GE2E, _GE2F = (np.uint64(0x0101010101010101 * (0x80 - b)) for b in b"0:./")
+_EVERY2, _EVERY4 = np.uint64(0x00FF00FF00FF00FF), np.uint64(0x0000FFFF0000FFFF)
+_BYTE_INDEX = np.uint64(0x0001020304050607)  # (1 << 8k) * this has k in its top byte
+_BELOW = np.array([(1 << 8 * k) - 1 for k in range(9)], np.uint64)  # the low k bytes
+_1, _7, _8 = np.uint64(1), np.uint64(7), np.uint64(8)
+_OK, _SLOW, _BAD = 0, 1, 2  # what the kernel made of a cell
+_pool: tuple[int, ThreadPoolExecutor] | None = None
 
 
 class CellError(ValueError):
@@ -80,27 +71,28 @@ class RowLengthError(ValueError):
         self.row, self.found, self.expected, self.cut = row, found, expected, cut
 
 
-@dataclass(frozen=True)
 class PaddedText:
-    """A file's bytes and the same bytes as a uint8 array with :data:`PAD` zero bytes after.
+    """A file's bytes, which the parser reads in place; build it with :meth:`of`.
 
-    Every cell is read through a fixed-width window, so the array must stay readable past
-    the end of the text. Build it once per file with :meth:`of`.
+    ``buf`` is the same bytes as a uint8 array followed by :data:`PAD` zero bytes, made on
+    first use (the parser does not need it).
     """
 
-    data: bytes
-    buf: np.ndarray
+    __slots__ = ("_buf", "data")
+
+    def __init__(self, data: bytes, buf: np.ndarray | None = None) -> None:
+        self.data, self._buf = data, buf
 
     @classmethod
     def of(cls, data: bytes) -> PaddedText:
-        buf = np.zeros(len(data) + PAD, np.uint8)
-        buf[: len(data)] = np.frombuffer(data, np.uint8)
-        return cls(data, buf)
+        return cls(data)
 
-    def windows(self, width: int) -> np.ndarray:
-        """Shape (n_bytes,) view whose item i holds bytes i..i+width-1 (width 8 or 16)."""
-        n = self.buf.size - width + 1  # every window lies in the text and its padding
-        return np.ndarray((n,), dtype=f"V{width}", buffer=self.buf, strides=(1,))
+    @property
+    def buf(self) -> np.ndarray:
+        if self._buf is None:
+            self._buf = np.zeros(len(self.data) + PAD, np.uint8)
+            self._buf[: len(self.data)] = np.frombuffer(self.data, np.uint8)
+        return self._buf
 
 
 def parse_rows(
@@ -129,220 +121,278 @@ def parse_rows(
     Raises
     ------
     RowLengthError
-        A row with another number of cells.
+        A row with another number of cells (the first such row).
     CellError
-        A cell that is not a decimal number.
+        A cell that is not a decimal number (the first one, when all rows have ``n_cols``).
     """
-    parts = [np.empty((0, n_cols))]
-    win8, win16 = text.windows(8), text.windows(16)
-    lo, row0 = start, 0
-    while lo < stop:
-        # chunks end on a line break so that no row straddles two of them
-        hi = stop if stop - lo <= _CHUNK else text.data.find(b"\n", lo + _CHUNK, stop) + 1
-        hi = hi or stop
-        values = _parse_chunk(text.buf, win8, win16, lo, hi, n_cols, row0, sep[0])
-        parts.append(values)
-        lo, row0 = hi, row0 + values.shape[0]
-    return np.concatenate(parts) if len(parts) > 2 else parts[-1]
+    data = text.data
+    if stop <= start:
+        return np.empty((0, n_cols))
+    x = np.frombuffer(data, np.uint8)
+    # rows are read in place up to the last line break, which ends every loop of the kernels
+    end = stop if data[stop - 1] == _NL else data.rfind(b"\n", start, stop) + 1 or start
+    bounds = [start]
+    while end - bounds[-1] > _CHUNK:  # pieces end on a line break: no row straddles two
+        bounds.append(data.find(b"\n", bounds[-1] + _CHUNK, end) + 1)
+    bounds.append(end)
+    pieces = [(data, x, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True) if hi > lo]
+    rows = _map(lambda piece: int(_count_lines(x, piece[2], piece[3])), pieces)
+    if end < stop:  # a last row without line break: parsed from a copy that has one
+        tail = data[end:stop] + b"\n"
+        pieces.append((tail, np.frombuffer(tail, np.uint8), 0, len(tail)))
+        rows.append(1)
+    row0 = np.cumsum([0, *rows]).tolist()
+    out = np.empty((row0[-1], n_cols))
+    flat = out.reshape(-1)
 
+    def parse(k: int, room: int = 1024) -> tuple[int, int, int, int, int, np.ndarray]:
+        _, arr, lo, hi = pieces[k]
+        slow = np.empty(3 * room, np.int64)
+        *found, n_slow = _parse_piece(arr, lo, hi, n_cols, sep[0], flat[row0[k] * n_cols :], slow)
+        if n_slow > room and found[0] < 0 and found[2] < 0:  # more cells left to float()
+            return parse(k, n_slow)  # than there was room for
+        return (*found, slow[: 3 * n_slow].reshape(-1, 3))  # type: ignore[return-value]
 
-def _parse_chunk(
-    buf: np.ndarray,
-    win8: np.ndarray,
-    win16: np.ndarray,
-    lo: int,
-    hi: int,
-    n_cols: int,
-    row0: int,
-    sep: int,
-) -> np.ndarray:
-    x = buf[lo:hi]
-    is_nl = x == _NL
-    seps = np.flatnonzero((x == sep) | is_nl)
-    cut = x[-1] != _NL
-    if cut:  # the text ends without a line break: its end closes the last cell
-        seps = np.append(seps, hi - lo)
-    n_rows = int(np.count_nonzero(is_nl)) + int(cut)
-    row_ends = seps[n_cols - 1 :: n_cols]
-    at_nl = x.take(row_ends, mode="clip") == _NL
-    if cut:
-        at_nl[-1] = row_ends[-1] == hi - lo
-    if seps.size != n_rows * n_cols or row_ends.size != n_rows or not at_nl.all():
-        _raise_row_length(x, seps, n_cols, row0, bool(cut))
-    starts = np.empty_like(seps)
-    starts[0] = 0
-    np.add(seps[:-1], 1, out=starts[1:])
-    lens = seps - starts
-    # CRLF: the CR belongs to the line break, not to the last cell of the row
-    last = lens[n_cols - 1 :: n_cols]
-    last -= (x.take(row_ends - 1, mode="clip") == _CR) & (last > 0)
-    starts += lo
-    values = _convert(buf, win8, win16, starts, lens)
-    bad = np.flatnonzero(np.isnan(values) & (lens > 0))
-    for i in bad:  # only the rare cells no vectorised route covers (or not numbers at all)
-        cell = buf[starts[i] : starts[i] + lens[i]].tobytes()
-        if not _NUMBER.fullmatch(cell):
-            raise CellError(row0 + int(i) // n_cols, int(i) % n_cols, cell.decode("latin-1"))
-        values[i] = float(cell)
-    return values.reshape(n_rows, n_cols)
-
-
-def _raise_row_length(x: np.ndarray, seps: np.ndarray, n_cols: int, row0: int, cut: bool) -> None:
-    """Find the first row with another number of cells and raise for it."""
-    newlines = np.flatnonzero(x == _NL)
-    if cut:
-        newlines = np.append(newlines, x.size)
-    counts = np.diff(np.searchsorted(seps, newlines), prepend=-1)
-    row = int(np.flatnonzero(counts != n_cols)[0])
-    raise RowLengthError(row0 + row, int(counts[row]), n_cols, cut and row == counts.size - 1)
-
-
-def _convert(
-    buf: np.ndarray, win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
-) -> np.ndarray:
-    """float64 of cells; NaN for empty cells and for cells left to the per-cell route."""
-    if np.count_nonzero(lens > 8) > lens.size // 4:  # mostly long cells: all the 16-byte way
-        mant, k, ok = _digits16(buf, win8, starts, lens)
-        values = mant / _SIGNED_POW10.take(k, mode="clip")
-    else:
-        mant, k, ok = _digits8(buf, win8, starts, lens)
-        values = mant / _SIGNED_POW10.take(k, mode="clip")  # exact / exact: one rounding
-        long = np.flatnonzero(~ok & (lens >= 8))
-        if long.size:
-            mant, k, ok_long = _digits16(buf, win8, starts[long], lens[long])
-            values[long] = mant / _SIGNED_POW10.take(k, mode="clip")
-            ok[long] = ok_long
-    if ok.all():
-        return values
-    values[~ok] = np.nan
-    rest = np.flatnonzero(~ok & (lens > 0))
-    if rest.size:  # exponents: split each cell at its E and convert both halves
-        values[rest] = _convert_exponents(buf, win8, win16, starts[rest], lens[rest])
-    return values
-
-
-def _scale(mant: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """``mant * 10**scale`` for ``|scale| <= 22``, where powers of ten are exact: one rounding."""
-    p = _POW10.take(np.abs(scale))
-    return np.where(scale >= 0, mant * p, mant / p)
-
-
-def _swar8(x: np.ndarray) -> np.ndarray:
-    """Digit values 0..9 in the 8 bytes of ``x`` (first byte most significant) -> integer."""
-    x = (x * _T10 + (x >> _S8)) & _M1
-    x = (x * _T100 + (x >> _S16)) & _M2
-    return (x * _T1E4 + (x >> _S32)) & _M3
-
-
-def _first_byte(words: np.ndarray) -> np.ndarray:
-    """Index (uint8) of the one set byte of each 64-bit word holding a single 0x01 byte.
-
-    ``word - 1`` sets the bits under that byte, eight per byte before it; a zero word
-    gives 8.
-    """
-    return np.bitwise_count(words - _U(1)) >> np.uint8(3)
-
-
-def _digits8(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
-    """Cells of at most 8 bytes after their sign as ``mant / _SIGNED_POW10[k]``: (mant, k, ok).
-
-    ``mant`` is the exact integer of the digits (float64), ``k`` (uint8) indexes the
-    signed exact power of ten to divide by, ``ok`` is False for cells that are empty,
-    longer or not a plain decimal number.
-    """
-    first = buf.take(starts)
-    neg = first == _MINUS
-    signed = neg | (first == _PLUS)
-    # the window starts after the sign: "-1046.47" and "-0.123456" fit in 8 bytes
-    win = win8[starts + signed].view(np.uint8).reshape(-1, 8)
-    n = np.minimum(lens - signed, 9).astype(np.uint8)
-    keep = _KEEP8.take(n)
-    d = win - np.uint8(48)
-    isdig = d < 10
-    digits = (d * isdig).view(np.uint64)[:, 0] & keep
-    n_dig = np.bitwise_count(isdig.view(np.uint64)[:, 0] & keep)
-    dots = (win == _DOT).view(np.uint64)[:, 0] & keep
-    n_dot = np.bitwise_count(dots)
-    ok = (n_dig + n_dot == n) & (n_dot <= 1) & (n_dig > 0)
-    # without a point, place one after the last byte (8-digit integers go the long way)
-    point = np.minimum(_first_byte(dots), n)
-    ok &= point < 8
-    below = _KEEP8.take(point)
-    # move the digits in front of the point one byte up, into the point's byte
-    packed = ((digits & below) << _S8) | (digits & ~below)
-    mant = _swar8(packed).astype(np.float64)
-    return mant, (np.uint8(7) - point) + np.uint8(16) * neg, ok
-
-
-def _digits16(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
-    """Cells of up to 15 bytes after their sign, as :func:`_digits8`: (mant, k, ok).
-
-    The same steps on two 64-bit words (bytes 0-7 and 8-15, each its own flat array): the
-    digits in front of the point move one byte up across the pair, then each word is
-    reduced and the two results joined.
-    """
-    first = buf.take(starts)
-    neg = first == _MINUS
-    signed = neg | (first == _PLUS)
-    at = starts + signed
-    n = np.minimum(lens - signed, 16).astype(np.uint8)
-    words = []
-    for half, keep in ((win8[at], _KEEP_LO.take(n)), (win8[at + 8], _KEEP_HI.take(n))):
-        b = half.view(np.uint8).reshape(-1, 8)
-        d = b - np.uint8(48)
-        isdig = d < 10
-        words.append(
-            (
-                (d * isdig).view(np.uint64)[:, 0] & keep,
-                isdig.view(np.uint64)[:, 0] & keep,
-                (b == _DOT).view(np.uint64)[:, 0] & keep,
-            )
-        )
-    (lo, lo_dig, lo_dot), (hi, hi_dig, hi_dot) = words
-    n_dig = np.bitwise_count(lo_dig) + np.bitwise_count(hi_dig)
-    n_dot = np.bitwise_count(lo_dot) + np.bitwise_count(hi_dot)
-    ok = (n_dig + n_dot == n) & (n_dot <= 1) & (n_dig > 0) & (n <= 15)
-    first_dot = np.where(lo_dot != 0, _first_byte(lo_dot), np.uint8(8) + _first_byte(hi_dot))
-    point = np.minimum(first_dot, n)  # without a point: one after the last byte
-    below_lo, below_hi = _KEEP_LO.take(point), _KEEP_HI.take(point)
-    carry = (lo >> _U(56)) * (point >= 8)  # byte 7 moves into byte 8
-    lo = ((lo & below_lo) << _S8) | (lo & ~below_lo)
-    hi = ((hi & below_hi) << _S8) | carry | (hi & ~below_hi)
-    mant = (_swar8(lo) * _T1E8 + _swar8(hi)).astype(np.float64)
-    return mant, (np.uint8(15) - point) + np.uint8(16) * neg, ok
-
-
-def _convert_exponents(
-    buf: np.ndarray, win8: np.ndarray, win16: np.ndarray, starts: np.ndarray, lens: np.ndarray
-) -> np.ndarray:
-    """Cells holding ``mantissa E exponent``; NaN for cells that do not."""
-    width = int(min(lens.max(), 16))
-    win = win16[starts].view(np.uint8).reshape(-1, 16)[:, :width]
-    is_e = ((win | np.uint8(32)) == ord("e")) & (np.arange(width) < lens[:, None])
-    has_e = is_e.any(axis=1) & (lens <= 16)
-    e_at = np.argmax(is_e, axis=1)
-    out = np.full(lens.size, np.nan)
-    sel = np.flatnonzero(has_e & (e_at > 0) & (e_at < lens - 1))
-    if not sel.size:
-        return out
-    m_start, m_len = starts[sel], e_at[sel]
-    x_start, x_len = m_start + m_len + 1, lens[sel] - m_len - 1
-    mant, m_scale, m_ok = _digits_any(buf, win8, m_start, m_len)
-    xm, x_scale, x_ok = _digits_any(buf, win8, x_start, x_len)
-    cols = np.arange(width)
-    point_after_e = ((win[sel] == _DOT) & (cols > m_len[:, None]) & (cols < lens[sel, None])).any(1)
-    x_value = _scale(xm, x_scale)
-    x_ok &= ~point_after_e & (np.abs(x_value) < 400)  # an integer exponent
-    exponent = np.where(x_ok, x_value, 0).astype(np.int64)
-    total = m_scale + exponent
-    # beyond 1e22 powers of ten are inexact: leave those cells to float()
-    good = m_ok & x_ok & (np.abs(total) <= 22)
-    out[sel[good]] = _scale(mant[good], total[good])
+    results = _map(parse, range(len(pieces)))
+    for k, (row, found, *_) in enumerate(results):
+        if row >= 0:
+            raise RowLengthError(row0[k] + row, found, n_cols, end < stop and k == len(pieces) - 1)
+    for k, (_, _, bad, at, cell_end, _) in enumerate(results):
+        if bad >= 0:
+            src = pieces[k][0]
+            cell = src[at:cell_end]
+            if cell.endswith(b"\r") and src[cell_end] == _NL:
+                cell = cell[:-1]  # the CR of the line break
+            bad += row0[k] * n_cols
+            raise CellError(bad // n_cols, bad % n_cols, cell.decode("latin-1"))
+    for k, (*_, slow) in enumerate(results):
+        for i, at, cell_end in slow.tolist():  # only the rare cells the kernel leaves
+            flat[row0[k] * n_cols + i] = float(pieces[k][0][at:cell_end])
     return out
 
 
-def _digits_any(buf: np.ndarray, win8: np.ndarray, starts: np.ndarray, lens: np.ndarray):  # type: ignore[no-untyped-def]
-    """Cells of up to 15 bytes as ``mant * 10**scale`` (mant signed): (mant, scale, ok)."""
-    mant, k, ok = _digits16(buf, win8, starts, lens)
-    k = np.minimum(k, 31).astype(np.int64)
-    return np.where(k >= 16, -mant, mant), -(k % 16), ok
+def digit_lines_end(data: bytes, pos: int) -> int:
+    """Offset just past the first line break at or after ``pos`` that a digit does not
+    follow (where rows starting with a number stop); ``len(data)`` when there is none."""
+    return int(_digit_lines_end(np.frombuffer(data, np.uint8), max(pos, 0)))
+
+
+def _map(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    """``[fn(item) for item in items]``, in threads when there are several items."""
+    global _pool
+    if len(items) < 2 or _THREADS < 2:
+        return [fn(item) for item in items]
+    if _pool is None or _pool[0] != os.getpid():  # a forked process starts its own threads
+        _pool = (os.getpid(), ThreadPoolExecutor(_THREADS, thread_name_prefix="fastparse"))
+    return list(_pool[1].map(fn, items))
+
+
+@kernel
+def _load8(x: np.ndarray, p: int) -> np.uint64:
+    """Bytes ``x[p:p + 8]`` as a little-endian word (one load once compiled)."""
+    q = np.uint64(p)  # unsigned: no wrap-around of negative indices in the way
+    w = np.uint64(0)
+    for k in range(8):
+        w |= np.uint64(x[q + np.uint64(k)]) << np.uint64(8 * k)
+    return w
+
+
+@kernel
+def _zero_bytes(t: np.uint64) -> np.uint64:
+    """0x80 in each byte of ``t`` that is zero, 0 in the others."""
+    return ~(((t & _LOW7) + _LOW7) | t | _LOW7)
+
+
+@kernel
+def _first(v: np.uint64) -> int:
+    """Index of the lowest byte of ``v`` (only 0x80 bits set) that is set; 0 for 0."""
+    return int(np.int64(((v & (~v + _1)) >> _7) * _BYTE_INDEX >> np.uint64(56)))
+
+
+@kernel
+def _digits8(w: np.uint64, n: int) -> np.uint64:
+    """Integer of the first ``n`` (0 to 8) ASCII digits of ``w``, in three multiplications."""
+    w = w << np.uint64((64 - 8 * n) & 63)  # the digits to the top, zeros (leading) below
+    w = ((w & _LOW4) * np.uint64(10 * 256 + 1)) >> _8
+    w = ((w & _EVERY2) * np.uint64(100 * 65536 + 1)) >> np.uint64(16)
+    w = ((w & _EVERY4) * np.uint64(10_000 * 2**32 + 1)) >> np.uint64(32)
+    return w * np.uint64(n > 0)
+
+
+@kernel
+def _count_lines(x: np.ndarray, lo: int, hi: int) -> int:
+    n, i = 0, lo
+    while i + 8 * 255 <= hi:  # a byte of ``acc`` counts up to 255 line breaks
+        acc = np.uint64(0)
+        for k in range(255):
+            acc += _zero_bytes(_load8(x, i + 8 * k) ^ _NL8) >> _7
+        n += int(np.int64((acc * _ONES) >> np.uint64(56)))  # the sum of its bytes
+        i += 8 * 255
+    for k in range(i, hi):
+        n += x[k] == _NL
+    return n
+
+
+@kernel
+def _digit_lines_end(x: np.ndarray, i: int) -> int:
+    while i < x.size:
+        if i + 32 <= x.size:  # 32 bytes without a line break: skip them
+            some = _zero_bytes(_load8(x, i) ^ _NL8) | _zero_bytes(_load8(x, i + 8) ^ _NL8)
+            some |= _zero_bytes(_load8(x, i + 16) ^ _NL8) | _zero_bytes(_load8(x, i + 24) ^ _NL8)
+            if not some:
+                i += 32
+                continue
+        step = 8 if i + 8 <= x.size else 1  # the last bytes one at a time
+        mask = _zero_bytes(_load8(x, i) ^ _NL8) if step == 8 else np.uint64(0x80 * (x[i] == _NL))
+        while mask:  # the line breaks among these bytes
+            j = i + _first(mask)
+            if j + 1 == x.size or x[j + 1] < 48 or x[j + 1] > 57:
+                return j + 1
+            mask &= mask - _1
+        i += step
+    return x.size
+
+
+@kernel
+def _parse_piece(
+    x: np.ndarray, lo: int, hi: int, n_cols: int, sep: int, out: np.ndarray, slow: np.ndarray
+) -> tuple[int, int, int, int, int, int]:
+    """Parse the rows of ``x[lo:hi]`` (``x[hi - 1]`` a line break) into ``out``, flat.
+
+    Returns ``(row, found, bad, at, end, n_slow)``: the first row with another number of
+    cells and that number (-1, 0 when none: then all rows are parsed); the index of the
+    first cell that is not a number and its bytes (-1 when none); how many cells are left
+    to float(), whose (index, first byte, end) fill ``slow`` as far as it goes.
+    """
+    bad, bad_at, bad_end = -1, 0, 0
+    k, col, row, at, n_slow = 0, 0, 0, lo, 0
+    while True:
+        # [+-]digits[.digits], up to 8 digits each side, from one or two 8-byte words
+        value, fast = np.nan, False
+        neg = x[at] == 45
+        p = at + (neg or x[at] == 43)
+        end = p
+        if p + 17 <= x.size:
+            w0, w1, dot1 = _load8(x, p), np.uint64(0), np.uint64(0)
+            low = w0 & _LOW7
+            dot0 = (low + _GE2E) & ~(low + _GE2F) & ~w0 & _HIGH  # 0x2E
+            stop = ~(((low + _GE30) & ~(low + _GE3A) & ~w0) | dot0) & _HIGH  # not 0x30-0x39
+            size = _first(stop)
+            if stop:
+                dot0 &= _BELOW[size]
+            else:  # more than 8 bytes: the next word too
+                w1 = _load8(x, p + 8)
+                low = w1 & _LOW7
+                dot1 = (low + _GE2E) & ~(low + _GE2F) & ~w1 & _HIGH
+                stop = ~(((low + _GE30) & ~(low + _GE3A) & ~w1) | dot1) & _HIGH
+                size = 8 + _first(stop) if stop else 16
+                dot1 &= _BELOW[size - 8]
+            end = p + size
+            term = x[end]
+            if term == _CR and x[end + 1] == _NL:  # the CR of the line break
+                term, end = _NL, end + 1
+            points = (dot0 & (dot0 - _1)) | (dot1 & (dot1 - _1)) | (dot0 and dot1)
+            if stop and (term == sep or term == _NL) and not points:
+                point = _first(dot0) if dot0 else (8 + _first(dot1) if dot1 else size)
+                n_frac = size - point - 1 if point < size else 0
+                if point <= 8 and n_frac <= 8 and point + n_frac > 0:
+                    if size <= 8 and point < size:  # the point squeezed out: one word
+                        w0 = ((w0 & _BELOW[point]) << _8) | (w0 & ~_BELOW[point + 1])
+                        m = _digits8(w0 >> _8, size - 1)
+                    else:
+                        m = _digits8(w0, point) * _IPOW10[n_frac]
+                        m += _digits8(_load8(x, p + point + 1), n_frac)
+                    value = np.float64(m) / _POW10[n_frac]  # exact / exact: one rounding
+                    value, fast = -value if neg else value, True
+        if not fast:
+            value, end, status = _cell(x, at, sep)
+            if status == _SLOW:
+                if 3 * n_slow + 3 <= slow.size:
+                    slow[3 * n_slow], slow[3 * n_slow + 1], slow[3 * n_slow + 2] = k, at, end
+                n_slow += 1
+            elif status == _BAD and bad < 0:
+                bad, bad_at, bad_end = k, at, end
+        out[k] = value
+        k += 1
+        at = end + 1
+        if x[end] == sep:
+            col += 1
+            if col == n_cols:  # one cell too many: count the rest of the row
+                found = col + 1
+                while x[at] != _NL:
+                    found += x[at] == sep
+                    at += 1
+                return row, found, bad, bad_at, bad_end, n_slow
+        elif col != n_cols - 1:
+            return row, col + 1, bad, bad_at, bad_end, n_slow
+        else:
+            row, col = row + 1, 0
+            if at >= hi:
+                return -1, 0, bad, bad_at, bad_end, n_slow
+
+
+@kernel
+def _cell(x: np.ndarray, i: int, sep: int) -> tuple[float, int, int]:
+    """Read the cell starting at byte ``i``, one byte at a time: (value, end, status).
+
+    The cell ends at the next separator or line break (there is one further on: the loops
+    need no other bound); an empty cell, or a lone CR before the line break, is NaN.
+    """
+    c = x[i]
+    if c == sep or c == _NL:
+        return np.nan, i, _OK
+    if c == _CR and x[i + 1] == _NL:
+        return np.nan, i + 1, _OK
+    while c == 32 or (c >= 9 and c <= 13 and c != _NL and c != sep):  # spaces before
+        i += 1
+        c = x[i]
+    neg = c == 45
+    i += neg or c == 43
+    c = x[i]
+    m, first, point = 0, i, -1
+    while True:  # the digits and the point (a second point ends the loop)
+        if c >= 48 and c <= 57:
+            m = m * 10 + (c - 48)
+        elif c == 46 and point < 0:
+            point = i
+        else:
+            break
+        i += 1
+        c = x[i]
+    n_dig = i - first - (point >= 0)
+    scale = 0 if point < 0 else point + 1 - i
+    value, status = 0.0, _OK
+    if n_dig == 0:  # nan or inf, else not a number
+        c1 = x[i + 1] | 32 if c != _NL and c != sep else 0
+        c2 = x[i + 2] | 32 if c1 == 97 or c1 == 110 else 0  # "a", "n": i + 2 is in x
+        if i == first and (c | 32, c1, c2) == (110, 97, 110):
+            value = np.nan
+        elif i == first and (c | 32, c1, c2) == (105, 110, 102):
+            value = np.inf
+        else:
+            status = _BAD
+        i += 3 * (status == _OK)
+        c = x[i]
+    elif c == 69 or c == 101:  # the exponent
+        i += 1
+        exp_neg = x[i] == 45
+        i += exp_neg or x[i] == 43
+        exp, exp_first = 0, i
+        while x[i] >= 48 and x[i] <= 57:
+            exp = exp * 10 + (x[i] - 48) if exp < 100_000 else exp
+            i += 1
+        c = x[i]
+        status = _BAD if i == exp_first else status
+        scale += -exp if exp_neg else exp
+    while c == 32 or (c >= 9 and c <= 13 and c != _NL and c != sep):  # spaces after
+        i += 1
+        c = x[i]
+    if status == _BAD or (c != sep and c != _NL):
+        while x[i] != sep and x[i] != _NL:
+            i += 1
+        return np.nan, i, _BAD
+    if n_dig > _DIGITS or (m != 0 and (m > _EXACT or scale > 22 or scale < -22)):
+        return np.nan, i, _SLOW  # n_dig > 18: the mantissa may have left int64
+    if n_dig and m != 0:
+        value = m * _POW10[scale] if scale >= 0 else m / _POW10[-scale]
+    return -value if neg else value, i, status

@@ -47,7 +47,6 @@ __all__ = ["parse_vicon_csv", "read_vicon_csv", "write_vicon_csv"]
 
 _TITLES = {t.lower(): t for t in ("Trajectories", "Model Outputs", "Devices", "Joints", "Segments")}
 _BOM = b"\xef\xbb\xbf"
-_END_OF_DATA = re.compile(rb"\n(?![0-9])")  # data rows start with their frame number
 _PREAMBLE_LINES = 20  # lines allowed before the first section (the legacy header)
 _LEGACY_OUTPUT = re.compile(r"Angles?$")
 
@@ -238,8 +237,8 @@ def _header(text: _Text, title_at: int, kind: str) -> _Section:
             names_at, f"label {names[starts[-1]]!r} has no column in the component line below it"
         )
     widths = np.diff([*starts, n_cols]).tolist()
-    match = _END_OF_DATA.search(text.data, pos - 1) if pos > 0 else None
-    stop = match.start() + 1 if match else len(text.data)
+    # data rows start with their frame number: they stop at a line that does not
+    stop = fastparse.digit_lines_end(text.data, pos - 1) if pos > 0 else len(text.data)
     return _Section(
         kind=kind,
         legacy=legacy,
@@ -363,6 +362,8 @@ def _model_outputs(sec: _Section, values: np.ndarray) -> list[Channel]:
 
 def _align(frames: np.ndarray, other: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Rows of ``values`` (numbered ``other``) on ``frames``; NaN rows where missing."""
+    if np.array_equal(frames, other):  # the usual case: the same frames
+        return values
     out = np.full((frames.size, values.shape[1]), np.nan)
     idx = np.searchsorted(frames, other)
     ok = idx < frames.size

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import re
 
 import numpy as np
 import pytest
@@ -72,3 +73,131 @@ def test_it_tells_a_last_row_cut_short() -> None:
     with pytest.raises(fastparse.RowLengthError) as err:
         parse("1,2,3\n4,5", 3)
     assert (err.value.row, err.value.cut) == (1, True)
+
+
+NUMBER = re.compile(rb"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*|\s*[+-]?(nan|inf)\s*", re.I)
+
+
+def bits(values: np.ndarray) -> np.ndarray:
+    return np.asarray(values, np.float64).view(np.int64)
+
+
+def random_number(rng: random.Random) -> str:
+    """A decimal number as writers may give it: any digits, point, exponent, sign."""
+    digits = "".join(rng.choice("0123456789") for _ in range(rng.randint(1, 20)))
+    if rng.random() < 0.3:
+        digits = "0" * rng.randint(1, 4) + digits
+    point = rng.randint(0, len(digits))
+    text = digits[:point] + "." + digits[point:] if rng.random() < 0.8 else digits
+    if rng.random() < 0.3:
+        text += rng.choice("eE") + rng.choice(["", "+", "-"]) + str(rng.randint(0, 330))
+    return rng.choice(["", "", "-", "+"]) + text
+
+
+def test_it_gives_float_bit_for_bit_on_random_decimal_strings() -> None:
+    rng = random.Random(7)
+    for _ in range(20):
+        cells = [random_number(rng) for _ in range(5000)]
+        got = parse("\n".join(cells) + "\n", 1)[:, 0]
+        np.testing.assert_array_equal(bits(got), bits([float(c) for c in cells]))
+
+
+@pytest.mark.parametrize("n_digits", range(1, 18))
+def test_it_gives_float_for_every_length_and_place_of_the_point(n_digits: int) -> None:
+    rng = random.Random(n_digits)
+    cells = []
+    for point in range(n_digits + 1):
+        for sign in ("", "-", "+"):
+            digits = "".join(rng.choice("0123456789") for _ in range(n_digits))
+            cells.append(sign + digits[:point] + "." + digits[point:])
+            cells.append(sign + digits)
+    text = ",".join(cells) + "\r\n"
+    np.testing.assert_array_equal(bits(parse(text, len(cells))[0]), bits([float(c) for c in cells]))
+
+
+EDGE = [
+    "1.59028E-15", "1e22", "1e23", "1e-22", "1e-23", "123456789012345e-30", "0e999",
+    "-0e-999", "1e400", "-1e400", "1e-400", "4.9e-324", "2.2250738585072014e-308",
+    "1.7976931348623157e308", "9007199254740992", "9007199254740993", "0.1", "0.30000000000000004",
+    "123456789012345678901234567890", "0.000000000000000000000000001234", "1E+05", "1e0005",
+    "nan", "NaN", "-nan", "+inf", "-INF", " 7 ", "\t-1.5", "5.", ".5", "-.5", "+0", "-0",
+]  # fmt: skip
+
+
+def test_it_reads_exponents_and_edge_numbers_as_float_does() -> None:
+    got = parse(",".join(EDGE) + "\n", len(EDGE))[0]
+    np.testing.assert_array_equal(bits(got), bits([float(c) for c in EDGE]))
+
+
+def test_it_accepts_what_the_number_pattern_accepts_and_nothing_else() -> None:
+    rng = random.Random(3)
+    for _ in range(3000):
+        cell = "".join(rng.choice("0123456789.eE+- \tnaifNAIF") for _ in range(rng.randint(1, 7)))
+        text = f"1,{cell},2\n"
+        if NUMBER.fullmatch(cell.encode()):
+            assert bits(parse(text, 3)[0, 1]) == bits(float(cell)), cell
+        else:
+            with pytest.raises(fastparse.CellError) as err:
+                parse(text, 3)
+            assert (err.value.row, err.value.column, err.value.text) == (0, 1, cell)
+
+
+@pytest.mark.parametrize("bad", [" ", "infinity", "nana", "1e5e5", "1..2", "١", "1_000"])
+def test_it_refuses_more_cells_that_are_not_numbers(bad: str) -> None:
+    with pytest.raises(fastparse.CellError) as err:
+        parse(f"1,2\r\n3,{bad}\r\n", 2)
+    assert (err.value.row, err.value.column) == (1, 1)
+    assert err.value.text == bad.encode().decode("latin-1")  # as the bytes are
+
+
+def test_it_treats_the_cr_before_a_line_break_as_part_of_it() -> None:
+    got = parse("1,2.5\r\n3,\r\n,4\r\n5,6\r", 2)
+    np.testing.assert_array_equal(got, [[1, 2.5], [3, np.nan], [np.nan, 4], [5, 6]])
+    np.testing.assert_array_equal(parse("1\r,2\n", 2), [[1, 2]])  # a CR inside is a space
+    with pytest.raises(fastparse.CellError) as err:
+        parse("1,2\r\n3,x\r\n", 2)
+    assert err.value.text == "x"
+
+
+def test_it_parses_a_last_row_without_line_break_and_tells_one_cut_short() -> None:
+    np.testing.assert_array_equal(parse("1,2\r\n3,4", 2), [[1, 2], [3, 4]])
+    np.testing.assert_array_equal(parse("-7.25", 1), [[-7.25]])
+    with pytest.raises(fastparse.RowLengthError) as err:
+        parse("1,2\r\n3,4\r\n5", 2)
+    assert (err.value.row, err.value.found, err.value.cut) == (2, 1, True)
+    with pytest.raises(fastparse.RowLengthError) as err:
+        parse("1,2\r\n3,4\r\n5,6,7", 2)
+    assert (err.value.row, err.value.found, err.value.cut) == (2, 3, True)
+
+
+@pytest.mark.parametrize("chunk", [16, 1 << 22])
+def test_it_names_the_first_bad_row_and_cell_whichever_piece_they_are_in(
+    monkeypatch: pytest.MonkeyPatch, chunk: int
+) -> None:
+    monkeypatch.setattr(fastparse, "_CHUNK", chunk)
+    rows = [f"{i},{i}.5,-{i}" for i in range(300)]
+    with pytest.raises(fastparse.CellError) as cell_err:
+        parse("\n".join(rows[:200] + ["1,z,3"] + rows[201:250] + ["1,y,3"] + rows[251:]), 3)
+    assert (cell_err.value.row, cell_err.value.column, cell_err.value.text) == (200, 1, "z")
+    # a row of another length wins over a cell that is not a number, wherever it is
+    with pytest.raises(fastparse.RowLengthError) as row_err:
+        parse("\n".join(rows[:5] + ["1,z,3"] + rows[6:280] + ["1,2,3,4,5"] + rows[281:]), 3)
+    assert (row_err.value.row, row_err.value.found, row_err.value.cut) == (280, 5, False)
+
+
+def test_it_hands_many_long_numbers_to_float() -> None:
+    cells = [f"{i}.{i:017d}" for i in range(3000)]  # more than one piece reports at first
+    got = parse("\n".join(cells) + "\n", 1)[:, 0]
+    np.testing.assert_array_equal(bits(got), bits([float(c) for c in cells]))
+
+
+def test_it_keeps_the_padded_buffer_and_finds_where_digit_lines_stop() -> None:
+    text = fastparse.PaddedText.of(b"1,2\n")
+    assert text.buf.tolist() == [49, 44, 50, 10] + [0] * fastparse.PAD
+    rng = random.Random(5)
+    end_of_data = re.compile(rb"\n(?![0-9])")
+    for _ in range(500):
+        data = bytes(rng.choice(b"0123456789,\r\nT") for _ in range(rng.randint(0, 200)))
+        for pos in range(0, len(data) + 1, 5):
+            match = end_of_data.search(data, pos)
+            assert fastparse.digit_lines_end(data, pos) == (match.end() if match else len(data))
