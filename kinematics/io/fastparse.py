@@ -4,18 +4,16 @@ Motion-capture exports are tens of megabytes of short decimal numbers (``-276.86
 ``1.59028E-15``) with empty cells for missing samples; converting them in Python, or with
 ``np.loadtxt``, costs more than everything the pipeline does with them afterwards. The
 kernel here (:func:`kinematics.jit.kernel`) reads a cell ``[+-]digits[.digits]`` of at most
-8 digits on each side from one or two 8-byte words: which bytes are digits, where the point
-is and where the cell ends come from a few additions and masks on the whole word. Any other
-cell goes through a loop over its bytes (spaces, sign, digits and point, exponent, ``nan``,
-``inf``). The digits make an exact integer ``m`` and the point and exponent a power of ten
-``10**e``: when ``m <= 2**53`` and ``|e| <= 22`` both are exact in float64, so ``m * 10**e``
-(or ``m / 10**-e``) rounds once and gives the correctly rounded value, the one
-``float(text)`` gives. The rare numbers outside that (more than 18 digits, larger powers of
-ten) are handed back to ``float()``; a cell that is not a number raises :class:`CellError`
-naming its row and column, which the readers turn into a
-:class:`~kinematics.errors.KinematicsInputError` naming the file and the line. A text of
-several megabytes is cut at line breaks into pieces of ``_CHUNK`` bytes that threads parse
-into their rows of one array (the kernels release the GIL).
+8 digits on each side from one or two 8-byte words (digits, point and end found by a few
+additions and masks on the whole word), any other cell one byte at a time (spaces, sign,
+digits and point, exponent, ``nan``, ``inf``). The digits make an exact integer ``m``, the
+point and exponent a power of ten ``10**e``: when ``m <= 2**53`` and ``|e| <= 22`` both are
+exact in float64, so ``m * 10**e`` (or ``m / 10**-e``) rounds once and gives the correctly
+rounded value, the one ``float(text)`` gives. The rare numbers outside that go to
+``float()``; a cell that is not a number raises :class:`CellError` (row, column), which the
+readers turn into a :class:`~kinematics.errors.KinematicsInputError` naming file and line.
+Texts of several megabytes are cut at line breaks into pieces of ``_CHUNK`` bytes that
+threads parse into their rows of one array (the kernels release the GIL).
 """
 
 from __future__ import annotations
@@ -46,7 +44,7 @@ _GE30, _GE3A, _GE2E, _GE2F = (np.uint64(0x0101010101010101 * (0x80 - b)) for b i
 _EVERY2, _EVERY4 = np.uint64(0x00FF00FF00FF00FF), np.uint64(0x0000FFFF0000FFFF)
 _BYTE_INDEX = np.uint64(0x0001020304050607)  # (1 << 8k) * this has k in its top byte
 _BELOW = np.array([(1 << 8 * k) - 1 for k in range(9)], np.uint64)  # the low k bytes
-_1, _7, _8 = np.uint64(1), np.uint64(7), np.uint64(8)
+_1, _7, _8, _56, _BYTE = (np.uint64(v) for v in (1, 7, 8, 56, 0xFF))
 _OK, _SLOW, _BAD = 0, 1, 2  # what the kernel made of a cell
 _pool: tuple[int, ThreadPoolExecutor] | None = None
 
@@ -206,7 +204,7 @@ def _zero_bytes(t: np.uint64) -> np.uint64:
 @kernel
 def _first(v: np.uint64) -> int:
     """Index of the lowest byte of ``v`` (only 0x80 bits set) that is set; 0 for 0."""
-    return int(np.int64(((v & (~v + _1)) >> _7) * _BYTE_INDEX >> np.uint64(56)))
+    return int(np.int64(((v & (~v + _1)) >> _7) * _BYTE_INDEX >> _56))
 
 
 @kernel
@@ -226,7 +224,7 @@ def _count_lines(x: np.ndarray, lo: int, hi: int) -> int:
         acc = np.uint64(0)
         for k in range(255):
             acc += _zero_bytes(_load8(x, i + 8 * k) ^ _NL8) >> _7
-        n += int(np.int64((acc * _ONES) >> np.uint64(56)))  # the sum of its bytes
+        n += int(np.int64((acc * _ONES) >> _56))  # the sum of its bytes
         i += 8 * 255
     for k in range(i, hi):
         n += x[k] == _NL
@@ -235,21 +233,22 @@ def _count_lines(x: np.ndarray, lo: int, hi: int) -> int:
 
 @kernel
 def _digit_lines_end(x: np.ndarray, i: int) -> int:
-    while i < x.size:
-        if i + 32 <= x.size:  # 32 bytes without a line break: skip them
-            some = _zero_bytes(_load8(x, i) ^ _NL8) | _zero_bytes(_load8(x, i + 8) ^ _NL8)
-            some |= _zero_bytes(_load8(x, i + 16) ^ _NL8) | _zero_bytes(_load8(x, i + 24) ^ _NL8)
-            if not some:
-                i += 32
-                continue
-        step = 8 if i + 8 <= x.size else 1  # the last bytes one at a time
-        mask = _zero_bytes(_load8(x, i) ^ _NL8) if step == 8 else np.uint64(0x80 * (x[i] == _NL))
-        while mask:  # the line breaks among these bytes
-            j = i + _first(mask)
-            if j + 1 == x.size or x[j + 1] < 48 or x[j + 1] > 57:
-                return j + 1
-            mask &= mask - _1
-        i += step
+    while i + 8 <= x.size:
+        words = 8 if i + 64 <= x.size else 1  # 64 bytes at a time, the last 8 by 8
+        some = np.uint64(0)
+        for k in range(words):
+            some |= _zero_bytes(_load8(x, i + 8 * k) ^ _NL8)
+        for k in range(words if some else 0):  # the line breaks among these bytes
+            mask = _zero_bytes(_load8(x, i + 8 * k) ^ _NL8)
+            while mask:
+                j = i + 8 * k + _first(mask)
+                if j + 1 == x.size or x[j + 1] < 48 or x[j + 1] > 57:
+                    return j + 1
+                mask &= mask - _1
+        i += 8 * words
+    for j in range(i, x.size):
+        if x[j] == _NL and (j + 1 == x.size or x[j + 1] < 48 or x[j + 1] > 57):
+            return j + 1
     return x.size
 
 
@@ -269,11 +268,13 @@ def _parse_piece(
     while True:
         # [+-]digits[.digits], up to 8 digits each side, from one or two 8-byte words
         value, fast = np.nan, False
-        neg = x[at] == 45
-        p = at + (neg or x[at] == 43)
-        end = p
-        if p + 17 <= x.size:
-            w0, w1, dot1 = _load8(x, p), np.uint64(0), np.uint64(0)
+        if at + 18 <= x.size:
+            wa, wb = _load8(x, at), _load8(x, at + 8)  # the sign does not delay the loads
+            neg = (wa & _BYTE) == 45
+            signed = neg or (wa & _BYTE) == 43
+            p = at + signed
+            w0 = ((wa >> _8) | (wb << _56)) if signed else wa
+            w1, dot1 = np.uint64(0), np.uint64(0)
             low = w0 & _LOW7
             dot0 = (low + _GE2E) & ~(low + _GE2F) & ~w0 & _HIGH  # 0x2E
             stop = ~(((low + _GE30) & ~(low + _GE3A) & ~w0) | dot0) & _HIGH  # not 0x30-0x39
@@ -281,7 +282,7 @@ def _parse_piece(
             if stop:
                 dot0 &= _BELOW[size]
             else:  # more than 8 bytes: the next word too
-                w1 = _load8(x, p + 8)
+                w1 = ((wb >> _8) | (np.uint64(x[at + 16]) << _56)) if signed else wb
                 low = w1 & _LOW7
                 dot1 = (low + _GE2E) & ~(low + _GE2F) & ~w1 & _HIGH
                 stop = ~(((low + _GE30) & ~(low + _GE3A) & ~w1) | dot1) & _HIGH

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import random
 import re
 
@@ -201,3 +203,17 @@ def test_it_keeps_the_padded_buffer_and_finds_where_digit_lines_stop() -> None:
         for pos in range(0, len(data) + 1, 5):
             match = end_of_data.search(data, pos)
             assert fastparse.digit_lines_end(data, pos) == (match.end() if match else len(data))
+
+
+def parse_in_pieces(text: str) -> np.ndarray:
+    return parse(text, 2)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_process_parses_with_threads_of_its_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(fastparse, "_CHUNK", 64)
+    text = "".join(f"{i},-{i}.25\r\n" for i in range(200))
+    expected = parse(text, 2)  # the parent's threads exist now
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        got = pool.apply_async(parse_in_pieces, (text,)).get(timeout=120)
+    np.testing.assert_array_equal(got, expected)
