@@ -1,11 +1,13 @@
-"""The vectorised formatter writes exactly what Python's format writes."""
+"""The compiled formatter writes exactly what Python's format writes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from kinematics.io.fastfmt import format_table
+from kinematics.io.fastfmt import MAX_DIGITS, format_table, iter_table
 
 
 def python_text(blocks, sep=",", newline="\n", nan=""):  # type: ignore[no-untyped-def]
@@ -101,3 +103,117 @@ def test_it_rounds_values_of_one_more_decimal_as_python_does(decimals: int) -> N
     values = np.round(rng.normal(0, 1000, (3000, 3)), decimals + 1)
     blocks = [(values, decimals)]
     assert format_table(blocks) == python_text(blocks)
+
+
+def cell(x: float, d: int, nan: str = "") -> str:
+    return nan if np.isnan(x) else f"{x:.{d}f}"
+
+
+@pytest.mark.parametrize("decimals", range(16))
+def test_it_matches_python_on_values_of_every_magnitude(decimals: int) -> None:
+    rng = np.random.default_rng(100 + decimals)
+    exponents = rng.uniform(-20, MAX_DIGITS - decimals - 1, 4000)
+    values = rng.choice([-1.0, 1.0], 4000) * 10.0**exponents
+    values[::97] = np.nan
+    values[::89] = -0.0
+    values[1::89] = np.inf
+    values[2::89] = -np.inf
+    values = values.reshape(-1, 8)
+    blocks = [(values, decimals)]
+    assert format_table(blocks, nan="NaN") == python_text(blocks, nan="NaN")
+
+
+@pytest.mark.parametrize("decimals", [0, 1, 2, 3, 4, 6, 7, 9, 12])
+def test_it_rounds_products_next_to_a_half_as_python_does(decimals: int) -> None:
+    # the doubles nearest to k.5 / 10**d and their neighbours: the scaled product lies
+    # within an ulp of the half, on either side or on it
+    rng = np.random.default_rng(decimals)
+    k = rng.integers(0, 10 ** min(MAX_DIGITS - decimals - 1, 9), 3000)
+    halves = (k + 0.5) / 10.0**decimals
+    values = np.concatenate([halves, np.nextafter(halves, 0), np.nextafter(halves, np.inf)])
+    values *= rng.choice([-1.0, 1.0], values.size)
+    blocks = [(values.reshape(-1, 3), decimals)]
+    assert format_table(blocks) == python_text(blocks)
+
+
+def test_it_writes_values_up_to_max_digits() -> None:
+    assert format_table([(np.array([2.0**53 - 2]), 0)]) == b"9007199254740990\n"
+    for d in range(MAX_DIGITS):
+        top = (2.0**53 - 8) / 10.0**d  # scaled, within a few units of the largest it writes
+        values = np.array([top, -top, np.nextafter(top, 0), (4.6e15 + 0.5) / 10.0**d])
+        values = np.concatenate([values, 10.0 ** (MAX_DIGITS - d - 1) * np.array([1, 8.75])])
+        blocks = [(values, d)]
+        assert format_table(blocks) == python_text(blocks)
+        with pytest.raises(ValueError, match="more than 16 digits"):
+            format_table([(np.array([1.0, 2.0**53 / 10.0**d]), d)])
+    with pytest.raises(ValueError, match="more than 16 digits"):
+        format_table([(np.array([0.0]), 16)])
+    with pytest.raises(ValueError, match="more than 16 digits"):
+        format_table([(np.array([1e308]), 4)])  # the scaled value overflows
+
+
+def test_it_rounds_ties_of_products_above_2_to_the_52_to_even() -> None:
+    # 460000000000000.25 and .75: the product by 10 ties between two integers
+    values = np.array([4.6e14 + 0.25, 4.6e14 + 0.75, 4.6e14 + 0.0625, -(4.6e14 + 0.8125)])
+    assert format_table([(values, 1)]) == python_text([(values, 1)])
+
+
+def test_it_writes_float32_and_integer_dtypes_as_their_exact_value() -> None:
+    rng = np.random.default_rng(3)
+    f32 = (rng.normal(0, 300, (500, 4)) * 10.0 ** rng.integers(-6, 4, (500, 4))).astype(np.float32)
+    f32[::37, 1] = np.nan
+    ints = [rng.integers(-(2**31), 2**31, 500).astype(t) for t in (np.int64, np.int32)]
+    small = [rng.integers(0, 60000, 500).astype(t) for t in (np.uint16, np.uint64, np.int16)]
+    flags = rng.random((500, 2)) < 0.5
+    for d in (0, 3, 4, 6):
+        blocks = [(f32, d), *((x, d) for x in ints + small), (flags, d)]
+        want = python_text([(np.asarray(v, float), dd) for v, dd in blocks])
+        assert format_table(blocks) == want
+    big = np.array([2**53 - 2, -(2**53 - 2), 123456789012345], np.int64)
+    assert format_table([(big, 0)]) == b"9007199254740990\n-9007199254740990\n123456789012345\n"
+
+
+def test_it_reads_blocks_of_any_memory_layout() -> None:
+    rng = np.random.default_rng(4)
+    base = rng.normal(0, 100, (300, 12))
+    base[rng.random(base.shape) < 0.05] = np.nan
+    flags = rng.random((300, 12)) < 0.3
+    layouts = [base, np.asfortranarray(base), base[::-1], base[:, ::-2], base.T.copy().T]
+    layouts += [base.astype(">f8"), base[:, 3], np.asfortranarray(flags), flags[::-1, ::3]]
+    blocks = [(m, d) for m, d in zip(layouts, [4, 3, 2, 4, 1, 6, 0, 0, 0], strict=True)]
+    assert format_table(blocks, sep="\t") == python_text(blocks, sep="\t")
+
+
+def test_it_yields_whole_rows_in_pieces_that_join_to_the_table() -> None:
+    rng = np.random.default_rng(5)
+    values = np.asfortranarray(rng.normal(0, 500, (20_000, 5)))
+    blocks = [(np.arange(20_000), 0), (values, 4), (values[:, 0] < 0, 0)]
+    pieces = [bytes(p) for p in iter_table(blocks, newline="\r\n")]
+    assert len(pieces) > 1
+    assert all(p.endswith(b"\r\n") for p in pieces)
+    assert b"".join(pieces) == python_text(blocks, newline="\r\n")
+
+
+def test_it_names_a_value_too_large_in_a_later_piece() -> None:
+    values = np.zeros((20_000, 3))
+    values[15_000, 2] = -3.5e12
+    with pytest.raises(ValueError, match=r"-3500000000000\.0 with 4 decimals"):
+        format_table([(np.arange(20_000), 0), (values, 4)])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=20),
+    st.integers(0, MAX_DIGITS - 1),
+)
+def test_it_writes_any_float_as_python_does_or_refuses_it(values: list[float], d: int) -> None:
+    x = np.array(values)
+    top = np.abs(x[np.isfinite(x)]).max(initial=0.0) * 2.0**-53 * 10.0**d  # 1: the limit
+    if top > 1.001:
+        with pytest.raises(ValueError, match="more than 16 digits"):
+            format_table([(x, d)])
+        return
+    if top > 0.999:
+        return  # whether it fits depends on the rounding: tested above
+    got = format_table([(x, d)], nan="nan")
+    assert got.decode().splitlines() == [cell(v, d, "nan") for v in values]
