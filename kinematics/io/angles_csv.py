@@ -52,7 +52,7 @@ def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 4) ->
             (table.frames, 0),
             (table.time, 6),
             (table.values, decimals),
-            (np.asarray(table.filled, np.float64), 0),
+            (table.filled, 0),
         ],
         sep=",",
     )

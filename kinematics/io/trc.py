@@ -214,13 +214,9 @@ def write_trc(
         ]
     )
     time = (frames - first) / rate_hz
-    xyz = (
-        np.concatenate([np.asarray(markers[m], np.float64) for m in names], axis=1)
-        if names
-        else np.empty((n, 0))
-    )
     # every row ends with a tab, as OpenSim's own writer does: without it OpenSim's reader
     # drops the empty cells of a missing last marker and refuses the row
     end = np.full(n, np.nan)
-    rows = iter_table([(frames, 0), (time, 6), (xyz, decimals), (end, 0)], sep="\t")
+    xyz = [(markers[m], decimals) for m in names]  # read in place: no table of all markers
+    rows = iter_table([(frames, 0), (time, 6), *xyz, (end, 0)], sep="\t")
     return write_text(out, header, rows)

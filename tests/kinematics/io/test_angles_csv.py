@@ -25,3 +25,18 @@ def test_it_writes_every_angle_then_its_fill_flag(tmp_path: Path) -> None:
     assert rows[1] == ["695", "0.000000", "10.2500", "-3.5000", "0", "1"]
     assert rows[2] == ["696", "0.008333", "", "0.1250", "0", "0"]
     assert rows[3] == ["697", "0.016667", "0.0000", "-120.0000", "1", "1"]
+
+
+def test_it_writes_fill_flags_given_as_numbers_like_bools(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    values = rng.normal(0, 40, (300, 3))
+    filled = rng.random((300, 3)) < 0.2
+    frames = np.arange(1, 301)
+    names = ("a", "b", "c")
+    table = AngleTable(frames, (frames - 1) / 100.0, names, np.asfortranarray(values), filled)
+    want = write_angles_csv(tmp_path / "x.csv", table).read_bytes()
+    table = AngleTable(frames, (frames - 1) / 100.0, names, values, filled.astype(float))
+    assert write_angles_csv(tmp_path / "y.csv", table).read_bytes() == want
+    rows = list(csv.reader(want.decode().splitlines()))[1:]
+    assert [r[5:] for r in rows] == [["1" if f else "0" for f in row] for row in filled]
+    assert [r[2:5] for r in rows] == [[f"{v:.4f}" for v in row] for row in values]

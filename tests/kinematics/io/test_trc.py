@@ -80,6 +80,25 @@ def test_it_writes_the_header_opensim_expects(tmp_path: Path) -> None:
     assert lines[6] == "5\t0.000000\t0.0000\t0.0000\t0.0000\t0.0000\t0.0000\t0.0000\t"
 
 
+def test_it_writes_markers_of_any_dtype_and_memory_layout_alike(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    xyz = rng.normal(0, 500, (40, 3))
+    xyz[7] = np.nan
+    frames = np.arange(10, 50)
+    want = write_trc(tmp_path / "a.trc", frames, 100.0, {"A": xyz, "B": xyz[::-1] / 1000.0})
+    text = want.read_bytes()
+    rows = text.decode().split("\n")[6:-1]
+    assert len(rows) == 40 and all(r.count("\t") == 8 and r.endswith("\t") for r in rows)
+    assert rows[7].startswith("17\t0.070000\t\t\t\t")
+    same = {"A": np.asfortranarray(xyz), "B": (xyz[::-1] / 1000.0).tolist()}
+    got = write_trc(tmp_path / "b.trc", frames.astype(np.int32), 100.0, same)
+    assert got.read_bytes() == text.replace(b"a.trc", b"b.trc")
+    small = xyz.astype(np.float32)
+    got = write_trc(tmp_path / "a.trc", frames, 100.0, {"A": small, "B": xyz[::-1] / 1000.0})
+    rows32 = got.read_text().split("\n")[6:-1]
+    assert rows32[0].split("\t")[2:5] == [f"{v:.4f}" for v in small[0].astype(float)]
+
+
 def broken(tmp_path: Path, edit) -> str:  # type: ignore[no-untyped-def]
     xyz = np.arange(9.0).reshape(3, 3)
     path = write_trc(tmp_path / "b.trc", np.array([1, 2, 3]), 100.0, {"A": xyz})
