@@ -81,12 +81,17 @@ def main() -> None:
         t_pandas = best_of(args.repeat, lambda: pd.read_csv(task_file, skiprows=skip, header=None))
         size_mb = task_file.stat().st_size / 1e6
 
+        runs = iter(range(1_000_000))
+
         def end_to_end() -> None:
+            # A new output folder each time, as for every processing run of the application
+            # (overwriting the files of the previous repetition would time their truncation).
+            out = Path(tmp) / f"out{next(runs)}"
             ref1 = pipeline.read(Path(tmp) / "in" / "ref1.csv")
             ref2 = pipeline.read(Path(tmp) / "in" / "ref2.csv")
             t = pipeline.read(task_file)
             res = pipeline.process_session(ref1, ref2, [t], options)
-            pipeline.write_outputs(res, Path(tmp) / "out")
+            pipeline.write_outputs(res, out)
 
         stages = {}
         t0 = time.perf_counter()
@@ -105,8 +110,13 @@ def main() -> None:
         command += ["--task", str(task_file)]
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-            t_cold = best_of(1, lambda: subprocess.run(command, env=env, check=True))
-            t_warm = best_of(args.repeat, lambda: subprocess.run(command, env=env, check=True))
+            t_cold = best_of(
+                1, lambda: subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
+            )
+            t_warm = best_of(
+                args.repeat,
+                lambda: subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL),
+            )
 
     print(f"task file: {size_mb:.1f} MB; pandas.read_csv parse: {t_pandas:.3f} s")
     for k, v in stages.items():

@@ -133,10 +133,24 @@ def gap_stats(missing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     -------
     missing_frames, longest_gap : ndarray of int, shape (n_markers,)
     """
-    marker, starts, stops = _runs(missing)
+    missing = np.asarray(missing, dtype=bool)
+    count = np.zeros(missing.shape[1], dtype=np.int64)
     longest = np.zeros(missing.shape[1], dtype=np.int64)
-    np.maximum.at(longest, marker, stops - starts)
-    return missing.sum(axis=0), longest
+    _gap_stats(missing, count, longest)
+    return count, longest
+
+
+@kernel
+def _gap_stats(missing, count, longest):  # type: ignore[no-untyped-def]
+    run = np.zeros(missing.shape[1], dtype=np.int64)
+    for t in range(missing.shape[0]):
+        for m in range(missing.shape[1]):
+            if missing[t, m]:
+                count[m] += 1
+                run[m] += 1
+                longest[m] = max(longest[m], run[m])
+            else:
+                run[m] = 0
 
 
 def fill_gaps(points: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:

@@ -294,7 +294,8 @@ def _zxy_arguments(markers, flip_y, first, table, turns, joints, r_ref, block, t
                 out[0, j, t] = 1.0 if r21 > 1.0 else (-1.0 if r21 < -1.0 else r21)
                 sing = r20 * r20 + r22 * r22 < tol2
                 singular[j, t] = sing
-                if sing:
-                    out[1, j, t], out[2, j, t], out[3, j, t], out[4, j, t] = 0.0, 1.0, r10, r00
-                else:
-                    out[1, j, t], out[2, j, t], out[3, j, t], out[4, j, t] = -r20, r22, -r01, r11
+                # selects rather than branches, so that the loop stays vectorised
+                out[1, j, t] = 0.0 if sing else -r20
+                out[2, j, t] = 1.0 if sing else r22
+                out[3, j, t] = r10 if sing else -r01
+                out[4, j, t] = r00 if sing else r11

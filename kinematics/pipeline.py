@@ -13,8 +13,10 @@ Typical use::
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -454,7 +456,11 @@ def process_session(
 
 
 def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
-    """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim."""
+    """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim.
+
+    The files are written two at a time: their formatting kernels release the GIL, so two
+    cores share the work.
+    """
     from kinematics.io.angles_csv import write_angles_csv
     from kinematics.io.mot import write_mot
     from kinematics.io.osim import write_osim
@@ -462,30 +468,52 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
+    jobs: list[tuple[int, Callable[[], Path]]] = []  # (cells to write, job)
     for task in result.tasks:
         table = task.angles
         idx = [table.names.index(c) for c in table.mot_columns]
-        path = out / f"{task.name}.mot"
-        write_mot(path, table.time, table.mot_columns, table.values[:, idx], name=task.name)
-        written.append(path)
-        path = out / f"{task.name}_angles.csv"
-        write_angles_csv(path, table)
-        written.append(path)
         interpolated = {n for n, how in task.qc["cmc34"].items() if how == "interpolated"}  # type: ignore[attr-defined]
         measured = {
             markers.display_name(n, result.side): p
             for n, p in task.markers.items()
             if n not in interpolated
         }
-        path = out / f"{task.name}.trc"
-        write_trc(path, table.frames, task.capture.rate_hz, measured)
-        written.append(path)
-    written.append(write_osim(out / "model.osim", result))
+        mot, csv, trc = (out / f"{task.name}{end}" for end in (".mot", "_angles.csv", ".trc"))
+        n = len(table.frames)
+        jobs += [
+            (
+                n * len(idx),
+                partial(
+                    write_mot,
+                    mot,
+                    table.time,
+                    table.mot_columns,
+                    table.values[:, idx],
+                    name=task.name,
+                ),
+            ),
+            (2 * table.values.size, partial(write_angles_csv, csv, table)),
+            (
+                3 * n * len(measured),
+                partial(write_trc, trc, table.frames, task.capture.rate_hz, measured),
+            ),
+        ]
+    jobs += [
+        (0, partial(write_osim, out / "model.osim", result)),
+        (0, partial(_write_report, result, out)),
+    ]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        # The largest files first, so that the two threads finish at about the same time.
+        futures = {
+            i: pool.submit(jobs[i][1]) for i in sorted(range(len(jobs)), key=lambda i: -jobs[i][0])
+        }
+        return [Path(futures[i].result()) for i in range(len(jobs))]
+
+
+def _write_report(result: SessionResult, out: Path) -> Path:
     path = out / "report.json"
     path.write_text(json.dumps(result.report, indent=2, default=_json_default), encoding="utf-8")
-    written.append(path)
-    return written
+    return path
 
 
 def _json_default(value: object) -> object:
