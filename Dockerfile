@@ -20,6 +20,15 @@ COPY static ./static
 # Editable, so that the project root (templates/, static/) stays next to the code.
 RUN pip install -e '.[web]'
 
+# The kinematics kernels are compiled by numba on first use and cached on disk: compile them
+# here, once, into a folder the application user may read and extend.
+ENV NUMBA_CACHE_DIR=/app/var/numba
+RUN python -m kinematics simulate --out /tmp/warm --duration 1 > /dev/null \
+    && python -m kinematics process --ref1 /tmp/warm/ref1.csv --ref2 /tmp/warm/ref2.csv \
+       --task /tmp/warm/grasp.csv --out /tmp/warm/out > /dev/null \
+    && rm -rf /tmp/warm \
+    && chown -R ujiweb:ujiweb /app/var/numba
+
 ARG GIT_COMMIT=""
 ENV UJIWEB_GIT_COMMIT=${GIT_COMMIT} \
     UJIWEB_VAR_DIR=/app/var \

@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import butter, sosfiltfilt
 
 from kinematics.errors import KinematicsInputError
 from kinematics.jit import kernel
@@ -207,6 +205,9 @@ def fill_in_place(work: np.ndarray, missing: np.ndarray, max_gap: int) -> np.nda
     mask = np.zeros(missing.shape, dtype=bool)
     if max_gap == 0 or not missing.any():
         return mask
+    # Imported here, as in lowpass: loading scipy's submodules is a good part of the start-up
+    # time of the command line, and most trials need neither.
+    from scipy.interpolate import CubicSpline
 
     marker, starts, stops = _runs(missing)
     keep = (starts > 0) & (stops < n_frames) & (stops - starts <= max_gap)
@@ -287,6 +288,8 @@ def lowpass(points: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4
         raise KinematicsInputError(
             f"low-pass filter: expected an even order >= 2 (forward-backward); found {order!r}"
         )
+    from scipy.signal import butter, sosfiltfilt
+
     per_pass = int(order) // 2
     warped = np.tan(np.pi * cutoff_hz / rate_hz) / (np.sqrt(2.0) - 1.0) ** (1.0 / order)
     design_hz = np.arctan(warped) * rate_hz / np.pi

@@ -20,7 +20,6 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 from kinematics import __version__, cmc34, gaps, markers
 from kinematics import angles as dictionary
@@ -273,6 +272,8 @@ def _prepare_task(
     filled_mask = gaps.fill_in_place(filled_pts, missing_raw, options.max_gap)
     left = (missing_raw & ~filled_mask).sum(axis=0)
     if options.lowpass_hz:
+        from scipy.ndimage import binary_dilation  # only filtered runs need it (start-up time)
+
         filled_pts = gaps.lowpass(filled_pts, m.capture.rate_hz, options.lowpass_hz)
         left = gaps.missing_samples(filled_pts).sum(axis=0)
         if filled_mask.any():
@@ -280,7 +281,7 @@ def _prepare_task(
             # about half a cutoff period each side (where the zero-lag response has decayed).
             reach = int(np.ceil(m.capture.rate_hz / (2.0 * options.lowpass_hz)))
             structure = np.ones((2 * reach + 1, 1), dtype=bool)
-            filled_mask = ndimage.binary_dilation(filled_mask, structure=structure)
+            filled_mask = binary_dilation(filled_mask, structure=structure)
     points = {n: filled_pts[:, i] for i, n in enumerate(names)}
     masks = {n: filled_mask[:, i] for i, n in enumerate(names)}
     filled_frames = filled_mask.sum(axis=0)
