@@ -93,16 +93,19 @@ def main() -> None:
             res = pipeline.process_session(ref1, ref2, [t], options)
             pipeline.write_outputs(res, out)
 
-        stages = {}
-        t0 = time.perf_counter()
+        ref1 = pipeline.read(Path(tmp) / "in" / "ref1.csv")
+        ref2 = pipeline.read(Path(tmp) / "in" / "ref2.csv")
         t = pipeline.read(task_file)
-        stages["read task"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        res = pipeline.process_session(sim.ref1, sim.ref2, [t], options)
-        stages["process_session"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        pipeline.write_outputs(res, Path(tmp) / "out")
-        stages["write outputs"] = time.perf_counter() - t0
+        res = pipeline.process_session(ref1, ref2, [t], options)
+        stages = {
+            "read task": best_of(args.repeat, lambda: pipeline.read(task_file)),
+            "process_session": best_of(
+                args.repeat, lambda: pipeline.process_session(ref1, ref2, [t], options)
+            ),
+            "write outputs": best_of(
+                args.repeat, lambda: pipeline.write_outputs(res, Path(tmp) / f"w{next(runs)}")
+            ),
+        }
         t_total = best_of(args.repeat, end_to_end)
         inputs = Path(tmp) / "in"
         command = [sys.executable, "-m", "kinematics", "process", "--out", str(Path(tmp) / "cli")]
@@ -124,7 +127,7 @@ def main() -> None:
     print(f"end-to-end process: {t_total:.3f} s = {t_total / t_pandas:.2f} x the parse floor")
     print(f"command line, new process: {t_cold:.2f} s with an empty kernel cache, ", end="")
     print(f"{t_warm:.2f} s with the cache filled")
-    print(f"(stage figures are one run; totals are the best of {args.repeat})")
+    print(f"(every figure but the cold command line is the best of {args.repeat} runs)")
 
 
 if __name__ == "__main__":

@@ -260,8 +260,8 @@ def _zxy_arguments(markers, flip_y, first, table, turns, joints, r_ref, block, t
         block_axes(q, count, table, turns, r)
         for j in range(joints.shape[0]):
             p, d = joints[j, 0], joints[j, 1]
-            # R_ref entries as scalars: loads through the array would be repeated in the
-            # loop (the compiler cannot tell they are not written) and stop vectorisation.
+            # R_ref entries as scalars: the compiler cannot tell that the stores to out leave
+            # r_ref alone, so loads through the array would be repeated every frame.
             f00, f01, f02 = r_ref[j, 0, 0], r_ref[j, 0, 1], r_ref[j, 0, 2]
             f10, f11, f12 = r_ref[j, 1, 0], r_ref[j, 1, 1], r_ref[j, 1, 2]
             f20, f21, f22 = r_ref[j, 2, 0], r_ref[j, 2, 1], r_ref[j, 2, 2]
@@ -294,7 +294,6 @@ def _zxy_arguments(markers, flip_y, first, table, turns, joints, r_ref, block, t
                 out[0, j, t] = 1.0 if r21 > 1.0 else (-1.0 if r21 < -1.0 else r21)
                 sing = r20 * r20 + r22 * r22 < tol2
                 singular[j, t] = sing
-                # selects rather than branches, so that the loop stays vectorised
                 out[1, j, t] = 0.0 if sing else -r20
                 out[2, j, t] = 1.0 if sing else r22
                 out[3, j, t] = r10 if sing else -r01

@@ -2,7 +2,7 @@
 
 A 10-minute trial at 100 Hz is 60,000 frames of some thirty angles: about two million
 numbers. Converting them one by one (``json.dumps`` of Python floats) takes seconds, so the
-numbers are formatted by :func:`kinematics.io.fastfmt.format_table` (the writers' vectorised
+numbers are formatted by :func:`kinematics.io.fastfmt.format_table` (the writers' compiled
 fixed-decimal text) and the fill flags by a vectorised lookup, and the JSON is assembled
 around them.
 
