@@ -23,7 +23,7 @@ import numpy as np
 from kinematics.angles import MOT_ARM_COLUMNS
 from kinematics.capture import Capture, Channel
 from kinematics.errors import KinematicsInputError
-from kinematics.io.vicon_csv import write_vicon_csv
+from kinematics.io.vicon_csv_writer import write_vicon_csv
 from kinematics.synthetic_hand import FINGERS, geometry_record, pose, subject_geometry
 from kinematics.synthetic_motion import (
     arm_outputs,

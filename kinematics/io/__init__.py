@@ -10,7 +10,7 @@ the ``name`` given for it), the line and what was expected and found.
   (Vicon Nexus CSV), :func:`~kinematics.io.c3d.read_c3d`, :func:`~kinematics.io.trc.read_trc`;
 - writers: :func:`~kinematics.io.mot.write_mot`, :func:`~kinematics.io.trc.write_trc`,
   :func:`~kinematics.io.angles_csv.write_angles_csv`,
-  :func:`~kinematics.io.vicon_csv.write_vicon_csv`; :func:`~kinematics.io.mot.read_mot`;
+  :func:`~kinematics.io.vicon_csv_writer.write_vicon_csv`; :func:`~kinematics.io.mot.read_mot`;
 - :func:`~kinematics.io.inspect.inspect_file` summarises a file for the command line.
 """
 
@@ -25,7 +25,8 @@ from kinematics.io.angles_csv import write_angles_csv
 from kinematics.io.c3d import read_c3d
 from kinematics.io.mot import read_mot, write_mot
 from kinematics.io.trc import read_trc, write_trc
-from kinematics.io.vicon_csv import read_vicon_csv, write_vicon_csv
+from kinematics.io.vicon_csv import read_vicon_csv
+from kinematics.io.vicon_csv_writer import write_vicon_csv
 
 __all__ = [
     "read_c3d",
