@@ -7,16 +7,13 @@ Typical use::
     tasks = [pipeline.read("grasp.csv")]
     problems = pipeline.check_session(ref1, ref2, tasks, options)   # before queuing
     result = pipeline.process_session(ref1, ref2, tasks, options)
-    pipeline.write_outputs(result, "out/")
+    pipeline.write_outputs(result, "out/")                        # see kinematics.outputs
 """
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
-from functools import partial
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +26,11 @@ from kinematics.errors import KinematicsInputError
 from kinematics.frames import mirror
 from kinematics.hand import JOINT_MARKERS, JOINTS, HandReference, angle_names, build_reference
 from kinematics.hand import hand_angles as compute_hand_angles
+from kinematics.outputs import write_outputs as write_outputs  # part of this API
+from kinematics.results import AngleTable as AngleTable
+from kinematics.results import Problem as Problem
+from kinematics.results import SessionResult as SessionResult
+from kinematics.results import TaskResult as TaskResult
 from kinematics.static import StaticPose, reduce_static
 
 
@@ -52,69 +54,6 @@ class ProcessOptions:
             "profile": self.profile or markers.DEFAULT_PROFILE,
             "arm_mapping": {k: list(v) for k, v in (self.arm_mapping or {}).items()} or None,
         }
-
-
-@dataclass(frozen=True)
-class AngleTable:
-    """Angles of one task.
-
-    Attributes
-    ----------
-    frames : ndarray of int, shape (n_frames,)
-    time : ndarray, shape (n_frames,)
-        Seconds, ``(frame - first_frame) / rate``.
-    names : tuple of str
-        Column names (see :mod:`kinematics.angles`).
-    values : ndarray, shape (n_frames, n_angles)
-        Degrees; NaN where an input marker was missing.
-    filled : ndarray of bool, shape (n_frames, n_angles)
-        True where the angle uses a gap-filled marker sample.
-    mot_columns : tuple of str
-        The columns written to the ``.mot``, in order (without ``time``).
-    """
-
-    frames: np.ndarray
-    time: np.ndarray
-    names: tuple[str, ...]
-    values: np.ndarray
-    filled: np.ndarray
-    mot_columns: tuple[str, ...] = field(default=())
-
-    def column(self, name: str) -> np.ndarray:
-        return self.values[:, self.names.index(name)]
-
-
-@dataclass(frozen=True)
-class TaskResult:
-    """One processed task.
-
-    ``markers`` holds the canonical hand (and wrist/forearm) markers in millimetres in the
-    lab frame as measured (original side, after gap filling and filtering), each
-    ``(n_frames, 3)``; ``filled`` the matching ``(n_frames,)`` masks.
-    """
-
-    name: str
-    capture: Capture
-    angles: AngleTable
-    markers: dict[str, np.ndarray]
-    filled: dict[str, np.ndarray]
-    qc: dict[str, object]
-
-
-@dataclass(frozen=True)
-class SessionResult:
-    side: str  # "right" | "left"
-    reference: HandReference
-    tasks: tuple[TaskResult, ...]
-    report: dict[str, object]  # JSON-ready QC report
-
-
-@dataclass(frozen=True)
-class Problem:
-    """One problem found before processing, for a form or an API error."""
-
-    source: str  # file name
-    message: str  # one sentence a person can act on
 
 
 SIDES = ("auto", "right", "left")
@@ -454,72 +393,3 @@ def process_session(
         "angles": dictionary.as_records(),
     }
     return SessionResult(side=side, reference=reference, tasks=results, report=report)
-
-
-def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
-    """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim.
-
-    The files are written two at a time: their formatting kernels release the GIL, so two
-    cores share the work.
-    """
-    from kinematics.io.angles_csv import write_angles_csv
-    from kinematics.io.mot import write_mot
-    from kinematics.io.osim import write_osim
-    from kinematics.io.trc import write_trc
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs: list[tuple[int, Callable[[], Path]]] = []  # (cells to write, job)
-    for task in result.tasks:
-        table = task.angles
-        idx = [table.names.index(c) for c in table.mot_columns]
-        interpolated = {n for n, how in task.qc["cmc34"].items() if how == "interpolated"}  # type: ignore[attr-defined]
-        measured = {
-            markers.display_name(n, result.side): p
-            for n, p in task.markers.items()
-            if n not in interpolated
-        }
-        mot, csv, trc = (out / f"{task.name}{end}" for end in (".mot", "_angles.csv", ".trc"))
-        n = len(table.frames)
-        jobs += [
-            (
-                n * len(idx),
-                partial(
-                    write_mot,
-                    mot,
-                    table.time,
-                    table.mot_columns,
-                    table.values[:, idx],
-                    name=task.name,
-                ),
-            ),
-            (2 * table.values.size, partial(write_angles_csv, csv, table)),
-            (
-                3 * n * len(measured),
-                partial(write_trc, trc, table.frames, task.capture.rate_hz, measured),
-            ),
-        ]
-    jobs += [
-        (0, partial(write_osim, out / "model.osim", result)),
-        (0, partial(_write_report, result, out)),
-    ]
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        # The largest files first, so that the two threads finish at about the same time.
-        futures = {
-            i: pool.submit(jobs[i][1]) for i in sorted(range(len(jobs)), key=lambda i: -jobs[i][0])
-        }
-        return [Path(futures[i].result()) for i in range(len(jobs))]
-
-
-def _write_report(result: SessionResult, out: Path) -> Path:
-    path = out / "report.json"
-    path.write_text(json.dumps(result.report, indent=2, default=_json_default), encoding="utf-8")
-    return path
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

@@ -17,7 +17,7 @@ from kinematics.io._common import PathLike
 from kinematics.io.fastfmt import iter_table, write_text
 
 if TYPE_CHECKING:
-    from kinematics.pipeline import AngleTable
+    from kinematics.results import AngleTable
 
 __all__ = ["write_angles_csv"]
 

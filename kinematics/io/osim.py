@@ -29,7 +29,7 @@ from kinematics.io.osim_model import (
 )
 
 if TYPE_CHECKING:
-    from kinematics.pipeline import SessionResult
+    from kinematics.results import SessionResult
 
 __all__ = [
     "COORDINATE_RANGE",

@@ -1,0 +1,92 @@
+"""The files of a processed session: what ``process`` writes into its output folder.
+
+For each task ``NAME``: ``NAME.mot`` (the OpenSim coordinates), ``NAME_angles.csv`` (every
+angle, axial rotations included, with fill flags) and ``NAME.trc`` (the measured markers,
+interpolated CMC3/CMC4 left out); for the session ``model.osim`` and ``report.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from kinematics import markers
+from kinematics.io.angles_csv import write_angles_csv
+from kinematics.io.mot import write_mot
+from kinematics.io.osim import write_osim
+from kinematics.io.trc import write_trc
+
+if TYPE_CHECKING:
+    from kinematics.results import SessionResult
+
+__all__ = ["write_outputs"]
+
+
+def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
+    """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim.
+
+    The files are written two at a time: their formatting kernels release the GIL, so two
+    cores share the work.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs: list[tuple[int, Callable[[], Path]]] = []  # (cells to write, job)
+    for task in result.tasks:
+        table = task.angles
+        idx = [table.names.index(c) for c in table.mot_columns]
+        interpolated = {n for n, how in task.qc["cmc34"].items() if how == "interpolated"}  # type: ignore[attr-defined]
+        measured = {
+            markers.display_name(n, result.side): p
+            for n, p in task.markers.items()
+            if n not in interpolated
+        }
+        mot, csv, trc = (out / f"{task.name}{end}" for end in (".mot", "_angles.csv", ".trc"))
+        n = len(table.frames)
+        jobs += [
+            (
+                n * len(idx),
+                partial(
+                    write_mot,
+                    mot,
+                    table.time,
+                    table.mot_columns,
+                    table.values[:, idx],
+                    name=task.name,
+                ),
+            ),
+            (2 * table.values.size, partial(write_angles_csv, csv, table)),
+            (
+                3 * n * len(measured),
+                partial(write_trc, trc, table.frames, task.capture.rate_hz, measured),
+            ),
+        ]
+    jobs += [
+        (0, partial(write_osim, out / "model.osim", result)),
+        (0, partial(_write_report, result, out)),
+    ]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        # The largest files first, so that the two threads finish at about the same time.
+        futures = {
+            i: pool.submit(jobs[i][1]) for i in sorted(range(len(jobs)), key=lambda i: -jobs[i][0])
+        }
+        return [Path(futures[i].result()) for i in range(len(jobs))]
+
+
+def _write_report(result: SessionResult, out: Path) -> Path:
+    path = out / "report.json"
+    path.write_text(json.dumps(result.report, indent=2, default=_json_default), encoding="utf-8")
+    return path
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
