@@ -23,10 +23,7 @@ RUN pip install -e '.[web]'
 # The kinematics kernels are compiled by numba on first use and cached on disk: compile them
 # here, once, into a folder the application user may read and extend.
 ENV NUMBA_CACHE_DIR=/app/var/numba
-RUN python -m kinematics simulate --out /tmp/warm --duration 1 > /dev/null \
-    && python -m kinematics process --ref1 /tmp/warm/ref1.csv --ref2 /tmp/warm/ref2.csv \
-       --task /tmp/warm/grasp.csv --out /tmp/warm/out > /dev/null \
-    && rm -rf /tmp/warm \
+RUN python -c "from kinematics.warmup import compile_kernels; compile_kernels()" \
     && chown -R ujiweb:ujiweb /app/var/numba
 
 ARG GIT_COMMIT=""
