@@ -1,0 +1,270 @@
+"""Checking uploaded files before anything is stored, and storing them once they pass.
+
+Each file of a form is staged to a temporary folder and read with the kinematics readers;
+then the library's pre-processing checks run on the session as a whole (the new files with
+any the session already holds). Every problem becomes an :class:`UploadProblem` on the form
+field of the file it concerns. Files that pass are stored byte for byte, with what the
+reader found in them.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from django.core.files import File
+
+from kinematics import pipeline
+from kinematics.capture import Capture
+from kinematics.errors import KinematicsInputError
+from kinematics.pipeline import ProcessOptions
+from ujiweb.labs.models import Lab
+from ujiweb.studies import files
+from ujiweb.studies.models import FEIX_GRASPS, Cmc34Mode, FileKind, Side, StoredFile
+from ujiweb.studies.services.problems import UploadProblem
+
+log = logging.getLogger(__name__)
+
+DEFAULT_OPTIONS = ProcessOptions()
+MAX_NAME_LENGTH = 255  # StoredFile.original_name
+
+
+@dataclass(frozen=True)
+class TrialUpload:
+    """One task file of the form with its labels."""
+
+    file: File
+    label: str = ""  # defaults to the file name without extension
+    grasp_type: int | None = None  # Feix taxonomy number
+    object_name: str = ""
+    repetition: int = 1
+    event_frame: int | None = None
+
+
+# --- Options and labels -----------------------------------------------------------------------
+
+
+def options_problems(options: ProcessOptions) -> list[UploadProblem]:
+    def p(message: str) -> UploadProblem:
+        return UploadProblem("options", "", message)
+
+    out: list[UploadProblem] = []
+    if options.side not in Side.values:
+        out.append(p(f"The side must be one of {', '.join(Side.values)}; got {options.side!r}."))
+    if options.cmc34 not in Cmc34Mode.values:
+        out.append(
+            p(
+                f"The CMC3/CMC4 mode must be one of {', '.join(Cmc34Mode.values)}; "
+                f"got {options.cmc34!r}."
+            )
+        )
+    if not isinstance(options.max_gap, int) or options.max_gap < 0:
+        out.append(
+            p(
+                f"The gap limit must be a whole number of frames, 0 or more; "
+                f"got {options.max_gap!r}."
+            )
+        )
+    if options.lowpass_hz is not None and not options.lowpass_hz > 0:
+        out.append(p(f"The low-pass cut-off must be above 0 Hz; got {options.lowpass_hz}."))
+    if options.profile and ("/" in options.profile or "\\" in options.profile):
+        # A profile path would read a file on the worker's machine: only built-in names.
+        out.append(p("Choose a built-in marker-set profile by name."))
+    return out
+
+
+def trial_problems(trials: Sequence[TrialUpload]) -> list[UploadProblem]:
+    """What is wrong with the labels of ``trials`` (the files are not read)."""
+    out: list[UploadProblem] = []
+    if not trials:
+        out.append(UploadProblem("", "", "Add at least one task file."))
+    for i, t in enumerate(trials):
+        key = f"trials.{i}"
+        name = Path(t.file.name or "").name
+        if t.grasp_type is not None and t.grasp_type not in FEIX_GRASPS:
+            out.append(
+                UploadProblem(
+                    key,
+                    name,
+                    f"Grasp type {t.grasp_type} is not in the Feix taxonomy (1 to "
+                    f"{len(FEIX_GRASPS)}).",
+                )
+            )
+        if t.repetition < 1:
+            out.append(UploadProblem(key, name, "The repetition number starts at 1."))
+        if len(t.label) > 200:
+            out.append(UploadProblem(key, name, "The task label is longer than 200 characters."))
+    return out
+
+
+# --- Files --------------------------------------------------------------------------------------
+
+
+@dataclass
+class CheckedFiles:
+    """Staged and read files of one form, with the problems found."""
+
+    staged: dict[str, files.StagedFile] = field(default_factory=dict)
+    captures: dict[str, Capture] = field(default_factory=dict)
+    problems: list[UploadProblem] = field(default_factory=list)
+
+
+def parse_summary(capture: Capture) -> dict:
+    """What the reader found, kept with the stored file and shown on the pages."""
+    frames = capture.frames
+    return {
+        "format": capture.format,
+        "rate_hz": float(capture.rate_hz),
+        "n_frames": capture.n_frames,
+        "first_frame": capture.first_frame,
+        "last_frame": int(frames[-1]) if frames.size else None,
+        "duration_s": (capture.n_frames / capture.rate_hz) if capture.rate_hz else None,
+        "units": capture.units,
+        "subjects": capture.subjects,
+        "n_markers": len(capture.markers),
+        "markers": [ch.name for ch in capture.markers],
+        "n_model_outputs": len(capture.model_outputs),
+    }
+
+
+def check_uploads(
+    *,
+    ref1: File,
+    ref2: File,
+    trials: Sequence[TrialUpload],
+    options: ProcessOptions = DEFAULT_OPTIONS,
+) -> list[UploadProblem]:
+    """Every problem ``submit_session`` would refuse these files for (nothing is stored)."""
+    problems = options_problems(options) + trial_problems(trials)
+    if problems:
+        return problems
+    with files.staging_dir() as directory:
+        return check_files(directory, session_uploads(ref1, ref2, trials), options).problems
+
+
+def session_uploads(ref1: File, ref2: File, trials: Sequence[TrialUpload]) -> dict[str, File]:
+    """The files of a whole session by form field: ``ref1``, ``ref2``, ``trials.<i>``."""
+    uploads: dict[str, File] = {"ref1": ref1, "ref2": ref2}
+    for i, t in enumerate(trials):
+        uploads[f"trials.{i}"] = t.file
+    return uploads
+
+
+def check_files(
+    directory: Path,
+    uploads: dict[str, File],
+    options: ProcessOptions,
+    *,
+    fixed: dict[str, tuple[Path, str]] | None = None,
+) -> CheckedFiles:
+    """Stage and read ``uploads`` (field -> file), then run the library's session checks.
+
+    ``fixed`` holds already stored files of the session (field -> (local path, name)) that
+    take part in the session check but are not staged again.
+    """
+    out = CheckedFiles()
+    max_bytes = _max_upload_bytes()
+    for key, upload in uploads.items():
+        staged = files.stage(upload, directory, prefix=key.replace(".", "-"))
+        out.staged[key] = staged
+        if len(staged.name) > MAX_NAME_LENGTH:
+            out.problems.append(
+                UploadProblem(
+                    key,
+                    staged.name[:80] + "…",
+                    f"The file name is {len(staged.name)} characters long; rename the file to "
+                    f"at most {MAX_NAME_LENGTH} characters.",
+                )
+            )
+            continue
+        if staged.size == 0:
+            out.problems.append(UploadProblem(key, staged.name, f"{staged.name} is empty."))
+            continue
+        if staged.size > max_bytes:
+            out.problems.append(
+                UploadProblem(
+                    key,
+                    staged.name,
+                    f"{staged.name} is {staged.size / 1e6:.0f} MB; files up to "
+                    f"{max_bytes / 1e6:.0f} MB are accepted.",
+                )
+            )
+            continue
+        try:
+            out.captures[key] = _read(staged.path, staged.name)
+        except KinematicsInputError as exc:
+            out.problems.append(UploadProblem(key, staged.name, str(exc)))
+    for key, (path, name) in (fixed or {}).items():
+        try:
+            out.captures[key] = _read(path, name)
+        except KinematicsInputError as exc:
+            out.problems.append(UploadProblem(key, name, str(exc)))
+    if out.problems:
+        return out
+
+    task_keys = sorted((k for k in out.captures if k.startswith("trials.")), key=trial_index)
+    try:
+        problems = pipeline.check_session(
+            out.captures["ref1"],
+            out.captures["ref2"],
+            [out.captures[k] for k in task_keys],
+            options,
+        )
+    except KinematicsInputError as exc:
+        problems = [pipeline.Problem(source="", message=str(exc))]
+    names: dict[str, list[str]] = {}
+    for key, capture in out.captures.items():
+        names.setdefault(capture.source, []).append(key)
+    for problem in problems:
+        keys = names.get(problem.source) or ["options" if problem.source == "options" else ""]
+        for key in keys:
+            out.problems.append(UploadProblem(key, problem.source, problem.message))
+    return out
+
+
+def trial_index(key: str) -> int:
+    """The position in a ``trials.<i>`` field name."""
+    return int(key.split(".", 1)[1])
+
+
+def store_checked(
+    checked: CheckedFiles, key: str, *, lab: Lab, user, saved: list[str], session=None
+) -> StoredFile:
+    """Store the checked file of field ``key``; its storage name is appended to ``saved``."""
+    staged = checked.staged[key]
+    stored = files.store_path(
+        staged.path,
+        lab=lab,
+        session=session,
+        kind=FileKind.UPLOAD,
+        name=staged.name,
+        folder="uploads",
+        own_folder=True,
+        created_by=user,
+        parse_summary=parse_summary(checked.captures[key]),
+        sha256=staged.sha256,
+    )
+    saved.append(stored.file.name)
+    return stored
+
+
+def _read(path: Path, name: str) -> Capture:
+    try:
+        return pipeline.read(path, name=name)
+    except KinematicsInputError:
+        raise
+    except (ValueError, UnicodeError, OSError) as exc:
+        # The readers promise KinematicsInputError; anything else from a reader on a user's
+        # file still means "this file is not what we read", so say so plainly.
+        log.warning("reader failed on %s: %r", name, exc)
+        raise KinematicsInputError(
+            f"{name}: could not be read as a Vicon CSV, C3D or TRC file."
+        ) from exc
+
+
+def _max_upload_bytes() -> int:
+    from django.conf import settings
+
+    return settings.UJIWEB_MAX_UPLOAD_BYTES
