@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import io
 import json
+import re
 import zipfile
 
 import pytest
 from django.urls import reverse
 
 from ujiweb.labs import selectors as labs
+from ujiweb.processing.bundle import bundle_name
 from ujiweb.processing.tasks import process_run
+from ujiweb.studies.models import Session, Subject
 
 pytestmark = pytest.mark.django_db
 
@@ -95,7 +99,7 @@ def test_the_bundle_holds_model_motions_markers_angles_report_metadata_and_readm
     assert response["Content-Type"] == "application/zip"
     z = zipfile.ZipFile(io.BytesIO(body(response)))
     names = set(z.namelist())
-    root = "S01_2026-03-02"
+    root = f"S01_2026-03-02_{str(processed.public_id)[:8]}"
     assert {
         f"{root}/README.txt",
         f"{root}/metadata.json",
@@ -137,3 +141,45 @@ def test_a_viewer_of_the_lab_may_download(client, make_user, lab, processed):
     client.force_login(viewer)
     assert client.get(reverse("files:bundle", args=[processed.public_id])).status_code == 200
     assert labs.role_in(viewer, lab) == "viewer"
+
+
+# --- Bundle names -------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def same_day(user, lab, submit, sent, processed):
+    """A second processed session of the subject of ``processed``, on the same day."""
+    second = submit(user, lab, subject=processed.subject, date=processed.date)
+    process_run.apply(args=[sent[-1]])
+    return processed, second
+
+
+def test_two_sessions_of_one_subject_on_one_day_download_under_two_names(client, user, same_day):
+    client.force_login(user)
+    headers = set()
+    for session in same_day:
+        expected = f"S01_2026-03-02_{str(session.public_id)[:8]}.zip"
+        for url in (
+            reverse("files:bundle", args=[session.public_id]),
+            reverse("files:run-bundle", args=[session.runs.get().public_id]),
+        ):
+            response = client.get(url)
+            assert response["Content-Disposition"] == f'attachment; filename="{expected}"', url
+            folders = {
+                n.split("/")[0] for n in zipfile.ZipFile(io.BytesIO(body(response))).namelist()
+            }
+            assert folders == {expected.removesuffix(".zip")}, url
+            headers.add(response["Content-Disposition"])
+    assert len(headers) == 2
+
+
+@pytest.mark.parametrize(
+    "code",
+    ["S01", "P 07/left", "Ñandú-3", "CON", "con.1", '  ..a:b*c?<d>|e\\f"g  ', "ü" * 64],
+)
+def test_a_bundle_name_is_safe_on_every_operating_system(code):
+    session = Session(subject=Subject(code=code), date=dt.date(2026, 3, 2))
+    name = bundle_name(session) + ".zip"
+    assert re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]*_2026-03-02_[0-9a-f]{8}\.zip", name), name
+    assert name.endswith(f"_{str(session.public_id)[:8]}.zip")
+    assert len(name) < 100

@@ -2,7 +2,7 @@
 
 Layout::
 
-    <subject>_<date>/
+    <subject>_<date>_<session>/
         README.txt            what is where, the method and how to cite it
         metadata.json         subject, session, trials, parameters, code version, checksums
         model.osim            when the library wrote one
@@ -11,13 +11,16 @@ Layout::
         markers/<task>.trc
         angles/<task>_angles.csv
 
-The archive is assembled on request from the stored files, in a temporary file that spills
-to disk past a few megabytes, so it works the same with local and S3 storage.
+The zip file is named like its folder (:func:`bundle_name`), so the bundles of two sessions
+of one subject on one day download, and unzip, side by side. The archive is assembled on
+request from the stored files, in a temporary file that spills to disk past a few
+megabytes, so it works the same with local and S3 storage.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import tempfile
 import zipfile
 
@@ -26,8 +29,7 @@ from django.utils import timezone
 from ujiweb.labs import policy
 from ujiweb.labs.policy import Action
 from ujiweb.processing.models import ProcessingRun, RunStatus
-from ujiweb.studies.files import safe_name
-from ujiweb.studies.models import FEIX_GRASPS, StoredFile
+from ujiweb.studies.models import FEIX_GRASPS, Session, StoredFile
 
 README = """\
 {title}
@@ -79,13 +81,12 @@ def build(user, run: ProcessingRun) -> tuple[tempfile.SpooledTemporaryFile, str]
     if run.status != RunStatus.SUCCEEDED:
         raise Http404("This run has no results.")
     session = run.session
-    subject = session.subject
     results = list(
         run.trial_results.select_related("trial", "mot", "trc", "angles_csv").order_by(
             "trial__position"
         )
     )
-    root = safe_name(f"{subject.code}_{session.date:%Y-%m-%d}")
+    root = bundle_name(session)
     out = tempfile.SpooledTemporaryFile(max_size=8 * 1024 * 1024)
     with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as z:
         z.writestr(f"{root}/metadata.json", json.dumps(metadata(run, results), indent=2))
@@ -98,6 +99,19 @@ def build(user, run: ProcessingRun) -> tuple[tempfile.SpooledTemporaryFile, str]
             _add(z, r.angles_csv, f"{root}/angles/{r.name}_angles.csv")
     out.seek(0)
     return out, f"{root}.zip"
+
+
+def bundle_name(session: Session) -> str:
+    """``<subject>_<date>_<session>``: the bundle's folder, and its file name before ``.zip``.
+
+    ``<session>`` is the first group of the session's public id (as in its URLs), which tells
+    apart the sessions of one subject on one day. The subject code keeps its ASCII letters,
+    digits, ``-`` and ``_``; any other run of characters becomes one ``_``. So the name has
+    no spaces, no character Windows refuses and no dot before ``.zip`` (``CON.1`` would be a
+    reserved device name there), and it stays under 100 characters.
+    """
+    code = re.sub(r"[^A-Za-z0-9_-]+", "_", session.subject.code).strip("_-")[:64] or "subject"
+    return f"{code}_{session.date:%Y-%m-%d}_{str(session.public_id)[:8]}"
 
 
 def _add(z: zipfile.ZipFile, stored: StoredFile | None, arcname: str) -> None:

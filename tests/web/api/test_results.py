@@ -9,6 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from django.urls import reverse
 
 from ujiweb.audit.models import AuditAction, AuditEvent
 from ujiweb.processing import formats
@@ -128,6 +129,26 @@ def test_the_mot_trc_model_and_bundle_are_the_stored_bytes(api, processed, trial
         assert any(n.endswith(".mot") for n in names)
     actions = set(AuditEvent.objects.values_list("action", flat=True))
     assert {AuditAction.FILE_DOWNLOADED, AuditAction.BUNDLE_DOWNLOADED} <= actions
+
+
+def test_the_api_bundle_carries_the_same_name_as_the_page_download(
+    api, client, user, lab, submit, sent, processed
+):
+    second = submit(user, lab, subject=processed.subject, date=processed.date)
+    process_run.apply(args=[sent[-1]])
+    client.force_login(user)
+    headers = set()
+    for session in (processed, second):
+        name = f"S01_2026-03-02_{str(session.public_id)[:8]}.zip"
+        page = client.get(reverse("files:bundle", args=[session.public_id]))
+        assert page["Content-Disposition"] == f'attachment; filename="{name}"'
+        for url in (
+            f"/api/v1/sessions/{session.public_id}/bundle/",
+            f"/api/v1/runs/{session.runs.get().public_id}/bundle/",
+        ):
+            assert api.get(url)["Content-Disposition"] == page["Content-Disposition"], url
+        headers.add(page["Content-Disposition"])
+    assert len(headers) == 2
 
 
 def test_a_run_reports_status_progress_provenance_and_results(api, processed, trial):
