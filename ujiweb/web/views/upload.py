@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required
+from django.http import HttpResponse
 from django.shortcuts import redirect, render
+from django.urls import reverse
 from django.views.decorators.http import require_http_methods
 
 from ujiweb.studies import services
@@ -50,7 +52,13 @@ def upload(request):
             status = 422
         else:
             messages.success(request, "The files passed the checks; the session is queued.")
-            return redirect("web:session", session_id=session.public_id)
+            url = reverse("web:session", kwargs={"session_id": session.public_id})
+            if request.headers.get("X-Requested-With") == "XMLHttpRequest":
+                # The page's script sent the form (to show its progress) and goes to the
+                # session itself: a redirect would be followed by the request, out of sight,
+                # and the message above shown there instead.
+                return HttpResponse(status=201, headers={"Location": url})
+            return redirect(url)
     return render(
         request, "web/upload.html", {"form": form, "tasks": tasks, "rejected": True}, status=status
     )
