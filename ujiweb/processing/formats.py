@@ -1,8 +1,9 @@
 """The result files the worker writes besides the library's own, and the summaries.
 
-The angle table file (``NAME_angles.npz``) is what the pages read: one compressed numpy
-archive per trial holding the angles *and* the measured markers, so a trial page needs one
-storage read. Arrays are time-first, as everywhere in the project:
+The angle table file (``NAME_angles.npz``) is what the pages read: one numpy archive per
+trial holding the angles *and* the measured markers, so a trial page needs one storage read.
+It is stored uncompressed: deflate shrinks these float32 arrays by about 15 % only, and costs
+twenty times as long as writing them (0.14 s for a 60-s trial, more than computing it). Arrays are time-first, as everywhere in the project:
 
 =================  =====================  ===========================================
 key                dtype, shape           content
@@ -77,7 +78,7 @@ def angle_table_bytes(task: TaskResult) -> bytes:
         points = np.zeros((n, 0, 3), dtype=np.float32)
         fills = np.zeros((n, 0), dtype=bool)
     buf = io.BytesIO()
-    np.savez_compressed(
+    np.savez(
         buf,
         format_version=np.int32(FORMAT_VERSION),
         names=np.array(json.dumps(list(table.names))),
