@@ -3,7 +3,8 @@
 The angle table file (``NAME_angles.npz``) is what the pages read: one numpy archive per
 trial holding the angles *and* the measured markers, so a trial page needs one storage read.
 It is stored uncompressed: deflate shrinks these float32 arrays by about 15 % only, and costs
-twenty times as long as writing them (0.14 s for a 60-s trial, more than computing it). Arrays are time-first, as everywhere in the project:
+twenty times as long as writing them (0.14 s for a 60-s trial, more than computing it).
+Arrays are time-first, as everywhere in the project:
 
 =================  =====================  ===========================================
 key                dtype, shape           content
