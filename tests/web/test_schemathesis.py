@@ -66,7 +66,9 @@ def world(user, lab, submit, sent, in_test_transaction):
     run = session.runs.get()
     _, key = tokens.create_token(user=user, name="schemathesis")
     return {
-        "headers": {"Authorization": f"Token {key}"},
+        # The in-process transport hands back the bytes as sent: ask for them uncompressed
+        # (the gzip answers are tested in tests/web/api/test_results.py).
+        "headers": {"Authorization": f"Token {key}", "Accept-Encoding": "identity"},
         "ids": {
             "labs": lab.public_id,
             "subjects": session.subject.public_id,

@@ -196,3 +196,21 @@ def test_the_trial_list_filters_and_shows_the_newest_result(api, user, lab, proc
     assert data["count"] == 1 and data["results"][0]["result"] is None
     assert api.get("/api/v1/trials/", {"grasp_type": "40"}).status_code == 400
     assert api.get("/api/v1/trials/", {"grasp_type": "2"}).json()["count"] == 0
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_the_angle_series_comes_gzipped_to_a_client_that_accepts_it(api, trial, fmt):
+    import gzip
+
+    url = f"/api/v1/trials/{trial.public_id}/angles/"
+    plain = api.get(url, {"format": fmt})
+    packed = api.get(url, {"format": fmt}, HTTP_ACCEPT_ENCODING="gzip, deflate")
+    refused = api.get(url, {"format": fmt}, HTTP_ACCEPT_ENCODING="gzip;q=0, identity")
+    assert len(plain.content) >= 64 * 1024  # large enough to be compressed
+    assert "Content-Encoding" not in plain and "Content-Encoding" not in refused
+    assert packed["Content-Encoding"] == "gzip"
+    assert gzip.decompress(packed.content) == plain.content == refused.content
+    assert len(packed.content) < len(plain.content) / 2
+    for response in (plain, packed, refused):
+        assert "Accept-Encoding" in response["Vary"]
+        assert response["Content-Type"].startswith(plain["Content-Type"].split(";")[0])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from django.http import Http404, HttpResponse
+from django.http import Http404
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import status
@@ -12,6 +12,7 @@ from rest_framework.renderers import JSONRenderer
 from rest_framework.response import Response
 
 from ujiweb.api import inputs, timeseries
+from ujiweb.api.compression import text_response
 from ujiweb.api.serializers import AngleTimeSeries, TrialSerializer, TrialSummary
 from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, CSVRenderer, file_response
 from ujiweb.api.views.labs import _valid
@@ -161,7 +162,7 @@ class TrialViewSet(ApiViewSet):
         fmt = request.accepted_renderer.format
         audit.angles_exported(request.user, result, names=list(columns.names), fmt=fmt, via="api")
         if fmt == "csv":
-            response = HttpResponse(timeseries.angles_csv(columns), content_type="text/csv")
+            response = text_response(request, timeseries.angles_csv(columns), "text/csv")
             response["Content-Disposition"] = f'attachment; filename="{result.name}_angles.csv"'
             return response
         meta = {
@@ -169,7 +170,7 @@ class TrialViewSet(ApiViewSet):
             "trial": str(result.trial.public_id),
             "run": str(result.run.public_id),
         }
-        return HttpResponse(timeseries.angles_json(columns, meta), content_type="application/json")
+        return text_response(request, timeseries.angles_json(columns, meta), "application/json")
 
     @extend_schema(
         summary="Summary statistics of each angle of the trial",
