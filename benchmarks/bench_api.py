@@ -301,8 +301,12 @@ def measure(base: str, key: str, trial, lab, repeat: int) -> None:
         ("CSV, every angle", {"format": "csv"}),
         ("JSON, 2 angles", {"angles": "mcp2_flexion,pip2_flexion"}),
     ]:
-        times, size, _ = timed(http, url, repeat, **params)
-        line(label, times, size)
+        for encoding in ("identity", "gzip"):
+            http.headers["Accept-Encoding"] = encoding
+            times, size, response = timed(http, url, repeat, **params)
+            sent = int(response.headers.get("Content-Length", size))
+            line(f"{label}, {encoding}", times, size, f", {sent / 1e6:.2f} MB sent")
+    del http.headers["Accept-Encoding"]
 
     print(f"\nGET /api/v1/trials/ over HTTP, {repeat} calls each:")
     lists = f"{base}/api/v1/trials/"
