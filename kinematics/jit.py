@@ -5,11 +5,17 @@ compiled to machine code with numba. :func:`kernel` applies the same options to 
 them: no Python objects inside (``nopython``), the GIL released so that web workers can
 run kernels in threads, numpy's error model (a division by zero gives inf or NaN, as in
 array code, instead of raising), and the compiled code cached on disk, so only the first
-run after an install pays the compilation (a few seconds).
+run after an install pays the compilation (a few seconds; :mod:`kinematics.warmup`).
+
+The cache goes to ``NUMBA_CACHE_DIR`` when it is set, else next to the modules, else to the
+user's cache folder. Where none of them can be written (a read-only install run by a user
+without a home, say), numba refuses to cache at all; the kernels are then compiled in
+memory by every process, with a warning, rather than the library failing to import.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -17,10 +23,31 @@ import numba
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+_OPTIONS: dict[str, Any] = {"nogil": True, "error_model": "numpy"}
+_warned = False
+
+
+def _compile(fn: F, *signature: Any) -> F:
+    global _warned
+    try:
+        return numba.njit(*signature, cache=True, **_OPTIONS)(fn)  # type: ignore[call-overload, no-any-return]
+    except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
+        if "cannot cache" not in str(exc):
+            raise
+        if not _warned:
+            _warned = True
+            warnings.warn(
+                "kinematics: no writable folder for numba's cache (set NUMBA_CACHE_DIR); "
+                "compiling the kernels in memory, which costs a few seconds in every process",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        return numba.njit(*signature, cache=False, **_OPTIONS)(fn)  # type: ignore[call-overload, no-any-return]
+
 
 def kernel(fn: F) -> F:
     """Compile ``fn`` with the library's options (see the module docstring)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+    return _compile(fn)
 
 
 def typed_kernel(signature: Any) -> Callable[[F], F]:
@@ -31,6 +58,6 @@ def typed_kernel(signature: Any) -> Callable[[F], F]:
     """
 
     def wrap(fn: F) -> F:
-        return numba.njit(signature, cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+        return _compile(fn, signature)
 
     return wrap
