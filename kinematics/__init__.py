@@ -2,7 +2,9 @@
 
 The UJI-Hand model (25 anatomical hand angles from homogeneous transformation matrices,
 reference-compensated, ZXY Euler angles) joined to the 7 arm angles of the Vicon Upper Limb
-model. Pure numpy/scipy (ezc3d for C3D files); no web framework.
+model. numpy and scipy, ezc3d for C3D files, and numba for the few loops over frames and
+bytes that array operations cannot make fast enough (:mod:`kinematics.jit`); no web
+framework.
 
 Conventions, once for the whole package: arrays are time-first, float64. Points are
 ``(n_frames, 3)`` in millimetres, transforms ``(n_frames, 4, 4)``, angles ``(n_frames,)`` in

@@ -7,6 +7,12 @@ fingers, CMC4, CMC5 and the UJI wrist, Ref2 for the thumb. The rotation of ``T_c
 decomposed in the ZXY sequence (:mod:`kinematics.euler`). Only rotations enter the angles,
 so the compensated rotation is computed directly as ``(R_prox @ R_ref)^T @ R_dist``.
 
+:func:`hand_angles` does it for every frame in one compiled kernel: it gathers a block of
+frames of the markers, builds every segment's axes (:func:`kinematics.frames.block_axes`),
+composes every joint's rotation and writes the arguments of the inverse trigonometric
+functions, which numpy then evaluates over whole arrays. The kernel gives the same numbers
+as the batched numpy products (a test holds it to that); it exists for speed only.
+
 The reference posture of the whole hand (for the OpenSim model) combines the two static
 captures: every segment from Ref1, and the thumb chained onto the Ref1 index metacarpal
 through the Ref2 transforms of CMC1, MCP1 and IP1.
