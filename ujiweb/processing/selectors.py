@@ -281,3 +281,39 @@ def angle_columns(
     policy.require(user, Action.VIEW, result)
     with result.angles.file.open("rb") as f:
         return formats.read_angle_columns(f.read(), names)
+
+
+def outdated_sessions(version: str, *, lab: Lab | None = None) -> models.QuerySet[Session]:
+    """Sessions to compute again after an upgrade to ``version`` (administrative: no access
+    check), oldest first.
+
+    A session is outdated when its newest succeeded run was computed by another code version
+    and it has no queued or running run. Sessions that never succeeded are left out (their
+    problem is their input), and so are sessions whose run by ``version`` failed after their
+    newest success (computing them again would fail again).
+    """
+    succeeded = ProcessingRun.objects.filter(
+        session=models.OuterRef("pk"), status=RunStatus.SUCCEEDED
+    ).order_by("-created_at")
+    active = ProcessingRun.objects.filter(
+        session=models.OuterRef("pk"), status__in=[RunStatus.QUEUED, RunStatus.RUNNING]
+    )
+    failed_since = ProcessingRun.objects.filter(
+        session=models.OuterRef("pk"),
+        status=RunStatus.FAILED,
+        code_version=version,
+        created_at__gt=models.OuterRef("done_at"),
+    )
+    qs = Session.objects.all() if lab is None else Session.objects.filter(subject__lab=lab)
+    return (
+        qs.annotate(
+            done_version=models.Subquery(succeeded.values("code_version")[:1]),
+            done_at=models.Subquery(succeeded.values("created_at")[:1]),
+        )
+        .filter(done_version__isnull=False)
+        .exclude(done_version=version)
+        .exclude(models.Exists(active))
+        .exclude(models.Exists(failed_since))
+        .select_related("subject__lab")
+        .order_by("created_at", "pk")
+    )

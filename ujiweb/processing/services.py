@@ -18,7 +18,7 @@ import dataclasses
 import datetime as dt
 import logging
 import uuid
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 from django.conf import settings
@@ -28,6 +28,7 @@ from django.utils import timezone
 
 from kinematics.pipeline import ProcessOptions
 from ujiweb.labs import policy
+from ujiweb.labs.models import Lab
 from ujiweb.labs.policy import Action
 from ujiweb.processing.models import (
     ACTIVE_STATUSES,
@@ -56,7 +57,9 @@ class RunInProgress(Exception):
 # --- Queuing (called from the pages) ----------------------------------------------------------
 
 
-def queue_run(*, session: Session, options: ProcessOptions, user=None) -> ProcessingRun:
+def queue_run(
+    *, session: Session, options: ProcessOptions, user=None, stage: str = "Waiting for a worker"
+) -> ProcessingRun:
     """Create a queued run of ``session`` with ``options``; the task is sent on commit.
 
     The run records the session's current files (ids and SHA-256) as its inputs. Raises
@@ -81,7 +84,7 @@ def queue_run(*, session: Session, options: ProcessOptions, user=None) -> Proces
                 inputs=inputs,
                 input_checksums=checksums,
                 created_by=user,
-                stage="Waiting for a worker",
+                stage=stage,
             )
             transaction.on_commit(lambda: enqueue(run.pk), robust=True)
     except IntegrityError:
@@ -114,6 +117,48 @@ def reprocess_session(
             session.profile = options.profile or ""
             session.save(update_fields=["side", "cmc34", "max_gap", "lowpass_hz", "profile"])
         return queue_run(session=session, options=session.process_options(), user=user)
+
+
+UPGRADE_STAGE = "Waiting for a worker (reprocessing after an upgrade)"
+
+
+def upgrade_runs_queued(*, lab: Lab | None = None) -> int:
+    """How many runs queued by :func:`queue_outdated` wait for a worker.
+
+    They are the queued runs without a user: every run queued from the pages or the API
+    records its user, and only the upgrade command queues runs for no one.
+    """
+    qs = ProcessingRun.objects.filter(status=RunStatus.QUEUED, created_by__isnull=True)
+    if lab is not None:
+        qs = qs.filter(session__subject__lab=lab)
+    return qs.count()
+
+
+def queue_outdated(
+    *, limit: int, lab: Lab | None = None, skip: Collection[int] = ()
+) -> list[ProcessingRun]:
+    """Queue a new run of up to ``limit`` outdated sessions (see
+    ``selectors.outdated_sessions``), oldest first, with each session's current options.
+
+    Earlier runs and their results stay, as with :func:`reprocess_session`. The runs have no
+    user (``created_by`` None: an administrative command) and, until a worker takes them,
+    the stage :data:`UPGRADE_STAGE`. Sessions whose pk is in ``skip`` and sessions that a
+    user queued in the meantime are passed over.
+    """
+    from ujiweb.processing.selectors import outdated_sessions
+
+    runs: list[ProcessingRun] = []
+    if limit <= 0:
+        return runs
+    sessions = outdated_sessions(code_version(), lab=lab).exclude(pk__in=list(skip))
+    for session in sessions[:limit]:
+        try:
+            run = queue_run(session=session, options=session.process_options(), stage=UPGRADE_STAGE)
+        except RunInProgress:
+            continue  # a user queued it meanwhile: the next top-up takes another
+        log.info("queued run %s of session %s after an upgrade", run.public_id, session.pk)
+        runs.append(run)
+    return runs
 
 
 def enqueue(run_id: int) -> None:
