@@ -17,6 +17,7 @@ Usage: python benchmarks/bench_kinematics.py [--minutes 10] [--repeat 3]
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import subprocess
 import sys
@@ -81,7 +82,7 @@ def main() -> None:
         t_pandas = best_of(args.repeat, lambda: pd.read_csv(task_file, skiprows=skip, header=None))
         size_mb = task_file.stat().st_size / 1e6
 
-        runs = iter(range(1_000_000))
+        runs = itertools.count()
 
         def end_to_end() -> None:
             # A new output folder each time, as for every processing run of the application

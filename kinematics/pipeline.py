@@ -209,12 +209,12 @@ def _prepare_task(
     filled_pts, missing_raw = gaps.stack_markers([m.map.points[n] for n in names])
     missing, longest = gaps.gap_stats(missing_raw)
     filled_mask = gaps.fill_in_place(filled_pts, missing_raw, options.max_gap)
+    # The filter keeps missing samples missing and adds none, so this holds after it too.
     left = (missing_raw & ~filled_mask).sum(axis=0)
     if options.lowpass_hz:
         from scipy.ndimage import binary_dilation  # only filtered runs need it (start-up time)
 
         filled_pts = gaps.lowpass(filled_pts, m.capture.rate_hz, options.lowpass_hz)
-        left = gaps.missing_samples(filled_pts).sum(axis=0)
         if filled_mask.any():
             # The filter spreads a filled sample over its neighbours: flag those too, over
             # about half a cutoff period each side (where the zero-lag response has decayed).
