@@ -62,7 +62,7 @@ def test_the_command_queues_only_the_sessions_computed_by_another_version(comput
     assert outdated.runs.count() == 2  # the earlier run and its results stay
     assert run.status == RunStatus.QUEUED and run.created_by is None
     assert run.stage == services.UPGRADE_STAGE
-    assert services.options_of(run) == outdated.process_options()
+    assert run.process_options() == outdated.process_options()
     assert sent == [run.pk]
     assert current.runs.count() == 1 and never.runs.count() == 1 and busy.runs.count() == 2
     assert f"queued {run.public_id}" in out

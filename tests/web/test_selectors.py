@@ -150,7 +150,7 @@ def test_angle_values_are_angle_major_float32_little_endian(user, processed):
 
 
 def test_summaries_for_counts_only_the_newest_succeeded_run_of_each_session(user, processed, sent):
-    from ujiweb.processing import services
+    from ujiweb.studies import services
 
     mine, _ = processed
     second = services.reprocess_session(user=user, session=mine)

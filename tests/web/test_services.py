@@ -15,9 +15,10 @@ from django.utils import timezone
 from kinematics.pipeline import ProcessOptions
 from ujiweb.labs import services as labs
 from ujiweb.labs.models import Role
-from ujiweb.processing import services as processing
+from ujiweb.processing import worker
 from ujiweb.processing.models import ProcessingRun, RunStatus
-from ujiweb.processing.services import Claim, Refusal, RunInProgress
+from ujiweb.processing.services import RunInProgress
+from ujiweb.processing.worker import Claim, Refusal
 from ujiweb.studies import services as studies
 from ujiweb.studies.models import Session, StoredFile, Subject, Trial
 from ujiweb.studies.services import SubjectSpec, TrialUpload, UploadRejected
@@ -294,7 +295,7 @@ def test_reprocessing_creates_a_new_run_and_keeps_the_earlier_one(user, lab, sub
     first = session.runs.get()
     _finish(first)
 
-    second = processing.reprocess_session(
+    second = studies.reprocess_session(
         user=user, session=session, options=ProcessOptions(cmc34="interpolate")
     )
 
@@ -309,7 +310,7 @@ def test_reprocessing_creates_a_new_run_and_keeps_the_earlier_one(user, lab, sub
 def test_a_session_is_not_queued_twice_at_once(user, lab, submit, sent):
     session = submit(user, lab)
     with pytest.raises(RunInProgress):
-        processing.reprocess_session(user=user, session=session)
+        studies.reprocess_session(user=user, session=session)
     assert session.runs.count() == 1
 
 
@@ -319,7 +320,7 @@ def test_a_viewer_may_not_reprocess(user, lab, make_user, submit, sent):
     viewer = make_user("victor")
     labs.add_member(lab=lab, user=viewer, role=Role.VIEWER)
     with pytest.raises(PermissionDenied):
-        processing.reprocess_session(user=viewer, session=session)
+        studies.reprocess_session(user=viewer, session=session)
 
 
 def test_replacing_a_task_file_queues_a_run_on_the_new_file_and_keeps_the_old_record(
@@ -376,8 +377,8 @@ def test_a_file_is_not_replaced_while_the_session_is_being_processed(
 def test_only_one_of_two_workers_claims_a_queued_run(user, lab, submit, sent):
     run = submit(user, lab).runs.get()
 
-    first = processing.claim_run(run.pk, worker="a:1")
-    second = processing.claim_run(run.pk, worker="b:2")
+    first = worker.claim_run(run.pk, worker="a:1")
+    second = worker.claim_run(run.pk, worker="b:2")
 
     assert isinstance(first, Claim) and first.attempt == 1
     assert isinstance(second, Refusal) and second.reason == "busy" and second.retry_in > 0
@@ -387,35 +388,35 @@ def test_a_run_whose_lease_expired_is_claimed_again_with_a_new_attempt(
     user, lab, submit, sent, settings
 ):
     run = submit(user, lab).runs.get()
-    dead = processing.claim_run(run.pk, worker="a:1")
+    dead = worker.claim_run(run.pk, worker="a:1")
     ProcessingRun.objects.filter(pk=run.pk).update(
         heartbeat_at=timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
     )
 
-    again = processing.claim_run(run.pk, worker="b:2")
+    again = worker.claim_run(run.pk, worker="b:2")
 
     assert isinstance(again, Claim) and again.attempt == 2
     # The dead worker's claim is void: it can no longer write anything.
-    assert not processing.record_progress(dead, 0.5, "late")
-    assert not processing.record_failure(dead, message="late")
-    assert processing.record_progress(again, 0.5, "Computing")
+    assert not worker.record_progress(dead, 0.5, "late")
+    assert not worker.record_failure(dead, message="late")
+    assert worker.record_progress(again, 0.5, "Computing")
 
 
 def test_a_finished_run_is_never_claimed(user, lab, submit, sent):
     run = submit(user, lab).runs.get()
     _finish(run)
-    refusal = processing.claim_run(run.pk, worker="a:1")
+    refusal = worker.claim_run(run.pk, worker="a:1")
     assert refusal == Refusal("done")
-    assert processing.claim_run(10**9, worker="a:1") == Refusal("gone")
+    assert worker.claim_run(10**9, worker="a:1") == Refusal("gone")
 
 
 def test_a_run_released_after_a_transient_error_is_claimed_again(user, lab, submit, sent):
     run = submit(user, lab).runs.get()
-    claim = processing.claim_run(run.pk, worker="a:1")
-    assert processing.release_for_retry(claim, reason="OperationalError")
+    claim = worker.claim_run(run.pk, worker="a:1")
+    assert worker.release_for_retry(claim, reason="OperationalError")
     run.refresh_from_db()
     assert run.status == RunStatus.QUEUED and "retry" in run.stage
-    assert isinstance(processing.claim_run(run.pk, worker="a:1"), Claim)
+    assert isinstance(worker.claim_run(run.pk, worker="a:1"), Claim)
 
 
 # --- Labs -------------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ from django.utils import timezone
 
 from kinematics import pipeline
 from kinematics.pipeline import ProcessOptions
-from ujiweb.processing import formats, services, tasks
+from ujiweb.processing import formats, services, tasks, worker
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
 from ujiweb.processing.tasks import process_run
 from ujiweb.studies import files
@@ -108,7 +108,7 @@ def test_choosing_an_event_frame_fills_the_value_at_that_frame(queued, user):
 
 
 def test_bad_input_fails_the_run_with_the_librarys_message_and_no_retry(queued, user):
-    services.record_failure(services.claim_run(queued.pk, worker="t:1"), message="x")
+    worker.record_failure(worker.claim_run(queued.pk, worker="t:1"), message="x")
     run = services.queue_run(
         session=queued.session, options=ProcessOptions(profile="no-such-marker-set"), user=user
     )
@@ -144,8 +144,8 @@ def test_a_redelivered_message_of_a_finished_run_changes_nothing(queued):
 
 
 def test_a_run_whose_worker_died_is_computed_again_cleanly(queued, settings):
-    dead = services.claim_run(queued.pk, worker="dead-host:4242")
-    assert services.record_progress(dead, 0.4, "Computing")
+    dead = worker.claim_run(queued.pk, worker="dead-host:4242")
+    assert worker.record_progress(dead, 0.4, "Computing")
     ProcessingRun.objects.filter(pk=queued.pk).update(
         heartbeat_at=timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
     )
@@ -161,7 +161,7 @@ def test_a_run_whose_worker_died_is_computed_again_cleanly(queued, settings):
 def test_the_files_of_a_dead_attempt_are_removed_once_a_later_one_succeeds(
     queued, settings, media_root
 ):
-    dead = services.claim_run(queued.pk, worker="dead-host:4242")
+    dead = worker.claim_run(queued.pk, worker="dead-host:4242")
     lab = queued.session.subject.lab
     folder = media_root / f"labs/{lab.public_id}/runs/{queued.public_id}/a{dead.attempt}/x"
     folder.mkdir(parents=True)
@@ -181,19 +181,19 @@ def test_a_run_whose_workers_keep_dying_is_given_up_as_failed(queued, settings):
     settings.UJIWEB_RUN_MAX_ATTEMPTS = 2
     stale = timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
     for _ in range(2):
-        assert isinstance(services.claim_run(queued.pk, worker="oom:1"), services.Claim)
+        assert isinstance(worker.claim_run(queued.pk, worker="oom:1"), worker.Claim)
         ProcessingRun.objects.filter(pk=queued.pk).update(heartbeat_at=stale)
 
     assert process_run.apply(args=[queued.pk]).get() == "abandoned"
 
     run = ProcessingRun.objects.get(pk=queued.pk)
-    assert run.status == RunStatus.FAILED and run.error == services.ABANDONED
+    assert run.status == RunStatus.FAILED and run.error == worker.ABANDONED
     assert run.attempts == 2
 
 
 def test_a_delivery_waits_while_another_worker_holds_a_live_lease(queued, settings):
     settings.UJIWEB_RUN_MAX_WAITS = 2
-    live = services.claim_run(queued.pk, worker="busy-host:1")
+    live = worker.claim_run(queued.pk, worker="busy-host:1")
 
     # Eagerly applied, each wait is retried at once; a worker would wait for the lease.
     assert process_run.apply(args=[queued.pk]).get() == "busy"

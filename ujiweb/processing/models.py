@@ -7,11 +7,13 @@ when it is created, so replacing a file later never changes what an earlier run 
 
 from __future__ import annotations
 
+import dataclasses
 import uuid
 
 from django.conf import settings
 from django.db import models
 
+from kinematics.pipeline import ProcessOptions
 from ujiweb.studies.models import Session, StoredFile, Trial
 
 
@@ -88,6 +90,11 @@ class ProcessingRun(models.Model):
     @property
     def is_active(self) -> bool:
         return self.status in ACTIVE_STATUSES
+
+    def process_options(self) -> ProcessOptions:
+        """The options the run was queued with (keys a later version dropped are ignored)."""
+        known = {f.name for f in dataclasses.fields(ProcessOptions)}
+        return ProcessOptions(**{k: v for k, v in self.parameters.items() if k in known})
 
 
 class TrialResult(models.Model):

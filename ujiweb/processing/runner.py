@@ -23,9 +23,11 @@ from django.conf import settings
 from django.db import connection
 
 from kinematics import pipeline
-from ujiweb.processing import formats, services
+from kinematics.capture import Capture
+from ujiweb.labs.models import Lab
+from ujiweb.processing import formats, worker
 from ujiweb.processing.models import ProcessingRun
-from ujiweb.processing.services import Claim, NewFile, TrialOutput
+from ujiweb.processing.worker import Claim, NewFile, TrialOutput
 from ujiweb.studies import files
 from ujiweb.studies.models import FileKind, StoredFile, Trial
 
@@ -66,7 +68,7 @@ class Lease:
         try:
             while not self._stop.wait(self.interval):
                 try:
-                    if not services.renew_lease(self.claim):
+                    if not worker.renew_lease(self.claim):
                         self._lost.set()
                         return
                 except Exception:  # a transient database error: try again next interval
@@ -86,7 +88,7 @@ class _Progress:
 
     def __call__(self, fraction: float, stage: str) -> None:
         self.lease.check()
-        if not services.record_progress(self.claim, fraction, stage):
+        if not worker.record_progress(self.claim, fraction, stage):
             raise ClaimLost(f"run {self.claim.run_id}: claim lost")
 
 
@@ -98,94 +100,147 @@ def execute(claim: Claim) -> None:
     """
     started = time.perf_counter()
     run = ProcessingRun.objects.select_related("session__subject__lab").get(pk=claim.run_id)
-    lab = run.session.subject.lab
-    options = services.options_of(run)
     timings: dict[str, float] = {}
     if run.started_at and run.created_at:
         timings["queued_s"] = (run.started_at - run.created_at).total_seconds()
-    stored = {
-        str(f.public_id): f
-        for f in StoredFile.objects.filter(public_id__in=[i["file"] for i in run.inputs])
-    }
-    trials = {str(t.public_id): t for t in run.session.trials.all()}
 
     with files.staging_dir() as tmp, Lease(claim) as lease:
         progress = _Progress(claim, lease)
-        (tmp / "in").mkdir()
-        captures = []
-        for k, item in enumerate(run.inputs):
-            progress(0.3 * k / len(run.inputs), f"Reading {item['name']}")
-            path = _fetch_checked(stored.get(item["file"]), item, tmp / "in", k)
-            captures.append(pipeline.read(path, name=item["name"]))
+        captures = _read_inputs(run, tmp / "in", progress)
         timings["read_s"] = time.perf_counter() - started
-
-        tasks = [(item, c) for item, c in zip(run.inputs, captures, strict=True)][2:]
-        task_trials: list[Trial] = []
-        for item, _ in tasks:
-            trial = trials.get(item["trial"])
-            if trial is None:
-                raise RunFailed(f"The trial of {item['name']} was removed from the session.")
-            task_trials.append(trial)
-
-        progress(0.3, f"Computing angles of {len(tasks)} task(s)")
-        t = time.perf_counter()
-        result = pipeline.process_session(
-            captures[0],
-            captures[1],
-            [c for _, c in tasks],
-            options,
-            input_checksums=run.input_checksums,
-        )
-        timings["compute_s"] = time.perf_counter() - t
-
-        progress(0.5, "Writing motions, markers and angle tables")
-        t = time.perf_counter()
-        out_dir = tmp / "out"
-        written = {p.name: p for p in pipeline.write_outputs(result, out_dir)}
-        timings["write_s"] = time.perf_counter() - t
+        task_trials = _trials_of_tasks(run)
+        result, written = _compute(run, captures, tmp / "out", progress, timings)
 
         t = time.perf_counter()
+        store = _Store(lab=run.session.subject.lab, written=written)
         attempt_folder = f"runs/{run.public_id}/a{claim.attempt}"
         outputs: list[TrialOutput] = []
         for i, (task, trial) in enumerate(zip(result.tasks, task_trials, strict=True)):
             lease.check()
-            folder = f"{attempt_folder}/{trial.public_id}"
-            npz = out_dir / f"{task.name}_angles.npz"
-            npz.write_bytes(formats.angle_table_bytes(task))
-            table = task.angles
-            outputs.append(
-                TrialOutput(
-                    trial_id=trial.pk,
-                    name=task.name,
-                    n_frames=int(table.values.shape[0]),
-                    rate_hz=float(task.capture.rate_hz),
-                    first_frame=task.capture.first_frame,
-                    angles=_put(npz, lab, folder, FileKind.ANGLES),
-                    angles_csv=_put_if(
-                        written, f"{task.name}_angles.csv", lab, folder, FileKind.ANGLES_CSV
-                    ),
-                    mot=_put_if(written, f"{task.name}.mot", lab, folder, FileKind.MOT),
-                    trc=_put_if(written, f"{task.name}.trc", lab, folder, FileKind.TRC),
-                    qc=_json_ready(task.qc),
-                    summaries=formats.summaries(
-                        table.names, table.frames, table.values, table.filled, trial.event_frame
-                    ),
-                )
-            )
+            outputs.append(_trial_output(task, trial, store, tmp / "out", attempt_folder))
             progress(
                 0.5 + 0.45 * (i + 1) / len(task_trials),
                 f"Stored {trial.label} ({i + 1} of {len(task_trials)})",
             )
-        report = _put_if(written, "report.json", lab, attempt_folder, FileKind.REPORT)
-        model = _put_if(written, "model.osim", lab, attempt_folder, FileKind.MODEL)
+        report = store.put_if("report.json", attempt_folder, FileKind.REPORT)
+        model = store.put_if("model.osim", attempt_folder, FileKind.MODEL)
         timings["store_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - started
         lease.check()
-        if not services.record_success(
+        if not worker.record_success(
             claim, outputs=outputs, report=report, model=model, timings=timings
         ):
             raise ClaimLost(f"run {claim.run_id}: claim lost before the results were recorded")
-    _remove_dead_attempts(lab, run, claim.attempt)
+    _remove_dead_attempts(run.session.subject.lab, run, claim.attempt)
+
+
+def _read_inputs(run: ProcessingRun, directory: Path, progress: _Progress) -> list[Capture]:
+    """Fetch every input of the run (checking its SHA-256) and read it: 0 to 30 %.
+
+    The captures come in the order of ``run.inputs``: ref1, ref2, then the tasks.
+    """
+    stored = {
+        str(f.public_id): f
+        for f in StoredFile.objects.filter(public_id__in=[i["file"] for i in run.inputs])
+    }
+    directory.mkdir()
+    captures = []
+    for k, item in enumerate(run.inputs):
+        progress(0.3 * k / len(run.inputs), f"Reading {item['name']}")
+        path = _fetch_checked(stored.get(item["file"]), item, directory, k)
+        captures.append(pipeline.read(path, name=item["name"]))
+    return captures
+
+
+def _trials_of_tasks(run: ProcessingRun) -> list[Trial]:
+    """The session's trial of each task input, in the order of the inputs."""
+    trials = {str(t.public_id): t for t in run.session.trials.all()}
+    found: list[Trial] = []
+    for item in run.inputs[2:]:
+        trial = trials.get(item["trial"])
+        if trial is None:
+            raise RunFailed(f"The trial of {item['name']} was removed from the session.")
+        found.append(trial)
+    return found
+
+
+def _compute(
+    run: ProcessingRun,
+    captures: list[Capture],
+    out_dir: Path,
+    progress: _Progress,
+    timings: dict[str, float],
+) -> tuple[pipeline.SessionResult, dict[str, Path]]:
+    """Every task in one library call (30 to 50 %), then the library's output files.
+
+    Returns the result and the files written to ``out_dir``, by name.
+    """
+    progress(0.3, f"Computing angles of {len(captures) - 2} task(s)")
+    t = time.perf_counter()
+    result = pipeline.process_session(
+        captures[0],
+        captures[1],
+        captures[2:],
+        run.process_options(),
+        input_checksums=run.input_checksums,
+    )
+    timings["compute_s"] = time.perf_counter() - t
+
+    progress(0.5, "Writing motions, markers and angle tables")
+    t = time.perf_counter()
+    written = {p.name: p for p in pipeline.write_outputs(result, out_dir)}
+    timings["write_s"] = time.perf_counter() - t
+    return result, written
+
+
+@dataclass(frozen=True)
+class _Store:
+    """Puts a run's files in the storage backend, under the owning lab."""
+
+    lab: Lab
+    written: dict[str, Path]  # the library's output files by name
+
+    def put(self, path: Path, folder: str, kind: str) -> NewFile:
+        size, sha = files.digest_of(path)
+        name = files.put(path, lab=self.lab, folder=folder, name=path.name)
+        return NewFile(
+            kind=kind,
+            storage_name=name,
+            original_name=path.name,
+            size=size,
+            sha256=sha,
+            content_type=files.content_type_of(path.name),
+        )
+
+    def put_if(self, name: str, folder: str, kind: str) -> NewFile | None:
+        """The library's output ``name``, when it wrote one."""
+        path = self.written.get(name)
+        return self.put(path, folder, kind) if path is not None else None
+
+
+def _trial_output(
+    task: pipeline.TaskResult, trial: Trial, store: _Store, out_dir: Path, attempt_folder: str
+) -> TrialOutput:
+    """Store one trial's files (the angle archive, CSV, motion, markers) and summarise it."""
+    folder = f"{attempt_folder}/{trial.public_id}"
+    npz = out_dir / f"{task.name}_angles.npz"
+    npz.write_bytes(formats.angle_table_bytes(task))
+    table = task.angles
+    return TrialOutput(
+        trial_id=trial.pk,
+        name=task.name,
+        n_frames=int(table.values.shape[0]),
+        rate_hz=float(task.capture.rate_hz),
+        first_frame=task.capture.first_frame,
+        angles=store.put(npz, folder, FileKind.ANGLES),
+        angles_csv=store.put_if(f"{task.name}_angles.csv", folder, FileKind.ANGLES_CSV),
+        mot=store.put_if(f"{task.name}.mot", folder, FileKind.MOT),
+        trc=store.put_if(f"{task.name}.trc", folder, FileKind.TRC),
+        qc=_json_ready(task.qc),
+        summaries=formats.summaries(
+            table.names, table.frames, table.values, table.filled, trial.event_frame
+        ),
+    )
 
 
 def _remove_dead_attempts(lab, run: ProcessingRun, attempt: int) -> None:
@@ -210,24 +265,6 @@ def _fetch_checked(stored: StoredFile | None, item: dict, directory: Path, k: in
             f"({item['sha256'][:12]}…, found {sha[:12]}…); upload the file again."
         )
     return path
-
-
-def _put(path: Path, lab, folder: str, kind: str) -> NewFile:
-    size, sha = files.digest_of(path)
-    name = files.put(path, lab=lab, folder=folder, name=path.name)
-    return NewFile(
-        kind=kind,
-        storage_name=name,
-        original_name=path.name,
-        size=size,
-        sha256=sha,
-        content_type=files.content_type_of(path.name),
-    )
-
-
-def _put_if(written: dict[str, Path], name: str, lab, folder: str, kind: str) -> NewFile | None:
-    path = written.get(name)
-    return _put(path, lab, folder, kind) if path is not None else None
 
 
 def _json_ready(value):

@@ -2,7 +2,7 @@
 
 Delivery guarantees (settings: ``acks_late``, ``reject_on_worker_lost``): a message is
 acknowledged only when the task returns, and requeued when its worker process dies. So a
-message can arrive twice; the claim (:func:`ujiweb.processing.services.claim_run`) makes
+message can arrive twice; the claim (:func:`ujiweb.processing.worker.claim_run`) makes
 the second delivery a no-op for a finished run, a wait for a run whose worker still renews
 its lease, and a clean restart for a run whose worker died.
 """
@@ -17,8 +17,8 @@ from django.conf import settings
 from django.db import InterfaceError, OperationalError
 
 from kinematics.errors import KinematicsInputError
-from ujiweb.processing import runner, services
-from ujiweb.processing.services import Claim, Refusal
+from ujiweb.processing import runner, worker
+from ujiweb.processing.worker import Claim, Refusal
 
 log = logging.getLogger(__name__)
 
@@ -59,7 +59,7 @@ def process_run(self, run_id: int, failures: int = 0) -> str:
     ``failures`` counts the transient failures so far (bounded by UJIWEB_RUN_MAX_RETRIES);
     waits for another worker's lease are bounded separately (UJIWEB_RUN_MAX_WAITS).
     """
-    claim = services.claim_run(run_id, worker=runner.worker_name())
+    claim = worker.claim_run(run_id, worker=runner.worker_name())
     if isinstance(claim, Refusal):
         if claim.reason == "busy":
             # Another worker holds a live lease: maybe a duplicate message, maybe the message
@@ -77,22 +77,22 @@ def _run(task, claim: Claim, failures: int) -> str:
         runner.execute(claim)
     except (KinematicsInputError, runner.RunFailed) as exc:
         # Bad input is an outcome, not a task failure: no retry, the message says what to fix.
-        services.record_failure(claim, message=str(exc))
+        worker.record_failure(claim, message=str(exc))
         return "failed"
     except runner.ClaimLost:
         log.warning("run %s: claim lost to another worker; results discarded", claim.run_id)
         return "lost"
     except TRANSIENT as exc:
         if failures >= settings.UJIWEB_RUN_MAX_RETRIES:
-            _quietly(services.record_failure, claim, message=UNREACHABLE, detail=_tb())
+            _quietly(worker.record_failure, claim, message=UNREACHABLE, detail=_tb())
             raise
-        _quietly(services.release_for_retry, claim, reason=type(exc).__name__)
+        _quietly(worker.release_for_retry, claim, reason=type(exc).__name__)
         delay = settings.UJIWEB_RUN_RETRY_DELAY_SECONDS * 2**failures
         raise task.retry(
             exc=exc, countdown=delay, args=[claim.run_id], kwargs={"failures": failures + 1}
         ) from exc
     except Exception:
-        services.record_failure(claim, message=INTERNAL_ERROR, detail=_tb())
+        worker.record_failure(claim, message=INTERNAL_ERROR, detail=_tb())
         raise
     return "succeeded"
 

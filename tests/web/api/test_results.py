@@ -165,10 +165,10 @@ def test_a_run_reports_status_progress_provenance_and_results(api, processed, tr
 
 
 def test_results_of_an_earlier_run_are_chosen_with_run(api, user, processed, trial, sent):
-    from ujiweb.processing import services as processing
+    from ujiweb.studies import services as studies
 
     first = processed.runs.get()
-    second = processing.reprocess_session(user=user, session=processed)
+    second = studies.reprocess_session(user=user, session=processed)
     process_run.apply(args=[second.pk])
     url = f"/api/v1/trials/{trial.public_id}/summary/"
     assert api.get(url).json()["run"] == str(second.public_id)

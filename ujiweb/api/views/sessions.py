@@ -27,7 +27,6 @@ from ujiweb.labs import selectors as labs
 from ujiweb.labs.policy import Action
 from ujiweb.processing import bundle
 from ujiweb.processing import selectors as processing
-from ujiweb.processing import services as runs
 from ujiweb.sharing import selectors as sharing_selectors
 from ujiweb.sharing import services as sharing
 from ujiweb.sharing.models import Visibility
@@ -218,7 +217,7 @@ class SessionViewSet(ApiViewSet):
         parsed = inputs.ReprocessInput(data=request.data)
         parsed.is_valid(raise_exception=True)
         options = parsed.options(session.process_options()) if parsed.validated_data else None
-        run = runs.reprocess_session(user=request.user, session=session, options=options)
+        run = services.reprocess_session(user=request.user, session=session, options=options)
         run = processing.run_for(request.user, run.public_id)
         return Response(RunSerializer(run, context=self.get_serializer_context()).data, 202)
 

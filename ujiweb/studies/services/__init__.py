@@ -5,14 +5,19 @@
 - :mod:`.submission`: :func:`submit_session`, the upload form in one call.
 - :mod:`.session_files`: replacing a stored session's files and adding task files.
 - :mod:`.session_edits`: a stored session's date, protocol and notes, a trial's labels and
-  event frame.
+  event frame, and re-running the session (:func:`reprocess_session`).
 - :mod:`.problems`: :class:`UploadProblem` and :class:`UploadRejected`, raised by all of them.
 
 Import from this package; the modules are its layout.
 """
 
 from ujiweb.studies.services.problems import UploadProblem, UploadRejected
-from ujiweb.studies.services.session_edits import set_event_frame, update_session, update_trial
+from ujiweb.studies.services.session_edits import (
+    reprocess_session,
+    set_event_frame,
+    update_session,
+    update_trial,
+)
 from ujiweb.studies.services.session_files import add_trial, replace_file
 from ujiweb.studies.services.subjects import (
     SubjectSpec,
@@ -43,6 +48,7 @@ __all__ = [
     "options_problems",
     "parse_summary",
     "replace_file",
+    "reprocess_session",
     "set_event_frame",
     "submit_session",
     "subject_problems",

@@ -1,4 +1,5 @@
-"""Editing a stored session and its trials: date, protocol and notes, labels, event frames.
+"""Editing a stored session and its trials: date, protocol and notes, labels, event frames,
+and re-running it (with new processing options or the current ones).
 
 A session's files change through :mod:`ujiweb.studies.services.session_files`.
 """
@@ -10,12 +11,14 @@ import datetime as dt
 from django.core.files import File
 from django.db import transaction
 
+from kinematics.pipeline import ProcessOptions
 from ujiweb.labs import policy
 from ujiweb.labs.policy import Action
 from ujiweb.processing import services as processing
+from ujiweb.processing.models import ProcessingRun
 from ujiweb.studies.models import Session, Trial
 from ujiweb.studies.services.problems import UploadProblem, UploadRejected
-from ujiweb.studies.services.upload_checks import TrialUpload, trial_problems
+from ujiweb.studies.services.upload_checks import TrialUpload, options_problems, trial_problems
 
 
 def set_event_frame(*, user, trial: Trial, frame: int | None) -> Trial:
@@ -34,7 +37,7 @@ def set_event_frame(*, user, trial: Trial, frame: int | None) -> Trial:
 def update_session(*, user, session: Session, **changes) -> Session:
     """Change the ``date``, ``protocol`` or ``notes`` of ``session``.
 
-    The processing options change with a re-run (``processing.services.reprocess_session``),
+    The processing options change with a re-run (:func:`reprocess_session`),
     the visibility through ``sharing.services.set_visibility``.
     """
     policy.require(user, Action.CONTRIBUTE, session)
@@ -57,6 +60,31 @@ def update_session(*, user, session: Session, **changes) -> Session:
         with transaction.atomic():
             session.save(update_fields=list(changes))
     return session
+
+
+def reprocess_session(
+    *, user, session: Session, options: ProcessOptions | None = None
+) -> ProcessingRun:
+    """Queue a new run of ``session``; earlier runs and their results stay.
+
+    With ``options`` the session's options change to them first (so the next run, and the
+    pages, show them); without, the session's current options are used. Raises
+    UploadRejected for options the library refuses, ``processing.services.RunInProgress``
+    while a run is queued or running.
+    """
+    policy.require(user, Action.CONTRIBUTE, session)
+    with transaction.atomic():
+        if options is not None:
+            problems = options_problems(options)
+            if problems:
+                raise UploadRejected(problems)
+            session.side = options.side
+            session.cmc34 = options.cmc34
+            session.max_gap = options.max_gap
+            session.lowpass_hz = options.lowpass_hz
+            session.profile = options.profile or ""
+            session.save(update_fields=["side", "cmc34", "max_gap", "lowpass_hz", "profile"])
+        return processing.queue_run(session=session, options=session.process_options(), user=user)
 
 
 _TRIAL_LABELS = ("label", "grasp_type", "object_name", "repetition", "event_frame")

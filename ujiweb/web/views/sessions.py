@@ -42,7 +42,7 @@ def session_status(request, session_id):
 def session_rerun(request, session_id):
     session = studies.session_for(request.user, session_id, Action.CONTRIBUTE)
     try:
-        processing.reprocess_session(user=request.user, session=session)
+        services.reprocess_session(user=request.user, session=session)
     except processing.RunInProgress as busy:
         messages.error(request, str(busy))
     else:
