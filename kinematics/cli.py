@@ -7,6 +7,7 @@ marker and what was expected; never a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import sys
@@ -14,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from kinematics.errors import KinematicsInputError
+from kinematics.options import OPTIONS, Option, ProcessOptions, problems
 
 EXIT_BAD_INPUT = 2
 
@@ -35,19 +37,17 @@ def _existing(path: str) -> Path:
 
 def _cmd_process(args: argparse.Namespace) -> int:
     from kinematics import pipeline
-
-    paths = [_existing(args.ref1), _existing(args.ref2), *(_existing(t) for t in args.task)]
-    captures = [pipeline.read(p) for p in paths]
     from kinematics.arm import ArmMapping
 
-    options = pipeline.ProcessOptions(
-        side=args.side,
-        cmc34=args.cmc34,
-        max_gap=args.max_gap,
-        lowpass_hz=args.lowpass,
-        profile=args.markers,
+    options = dataclasses.replace(
+        ProcessOptions.from_values({o.name: getattr(args, o.name) for o in OPTIONS}),
         arm_mapping=ArmMapping.load(args.arm_mapping).columns if args.arm_mapping else None,
     )
+    found = problems(options)
+    if found:
+        raise KinematicsInputError(" ".join(found))
+    paths = [_existing(args.ref1), _existing(args.ref2), *(_existing(t) for t in args.task)]
+    captures = [pipeline.read(p) for p in paths]
     result = pipeline.process_session(
         captures[0],
         captures[1],
@@ -89,6 +89,30 @@ def _cmd_validate_opensim(args: argparse.Namespace) -> int:
     return validate_folder(Path(args.dir), max_rms_mm=args.max_rms_mm)
 
 
+#: How each kind of processing option is read from the command line (kinematics.options).
+_CLI_KINDS = {
+    "choice": {"type": str},
+    "frames": {"type": int, "metavar": "N"},
+    "hertz": {"type": float, "metavar": "HZ"},
+    "name": {"type": str, "metavar": "PROFILE"},
+}
+
+
+def _add_option(parser: argparse.ArgumentParser, option: Option) -> None:
+    """One processing option as a flag; its value is checked by options.problems, so a bad
+    value reads as on the web form."""
+    kind = dict(_CLI_KINDS[option.kind])
+    if option.choices:
+        kind["metavar"] = "{" + ",".join(option.values) + "}"
+    parser.add_argument(
+        option.flag,
+        dest=option.name,
+        default=option.default,
+        help=option.help,
+        **kind,
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m kinematics",
@@ -101,22 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ref2", required=True, help="static capture of the thumb's reference")
     p.add_argument("--task", required=True, action="append", help="task capture (repeatable)")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--side", choices=("auto", "right", "left"), default="auto")
-    p.add_argument("--cmc34", choices=("auto", "measured", "interpolate"), default="auto")
-    p.add_argument("--max-gap", type=int, default=10, help="longest gap filled, frames")
-    p.add_argument(
-        "--lowpass",
-        type=float,
-        default=None,
-        metavar="HZ",
-        help="4th-order zero-lag Butterworth cutoff on the markers (off by default)",
-    )
-    p.add_argument(
-        "--markers",
-        default=None,
-        metavar="PROFILE",
-        help="marker-set profile: a built-in name or a JSON/TOML alias file",
-    )
+    for option in OPTIONS:
+        _add_option(p, option)
     p.add_argument(
         "--arm-mapping",
         default=None,

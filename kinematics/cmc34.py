@@ -15,8 +15,9 @@ import numpy as np
 from kinematics.errors import KinematicsInputError
 from kinematics.gaps import has_complete_sample
 from kinematics.markers import OPTIONAL
+from kinematics.options import CMC34
 
-CMC34_MODES: tuple[str, ...] = ("auto", "measured", "interpolate")
+CMC34_MODES: tuple[str, ...] = CMC34.values  # "auto", "measured", "interpolate"
 
 
 def _has_data(points: Mapping[str, np.ndarray], name: str) -> bool:

@@ -26,6 +26,9 @@ from kinematics.errors import KinematicsInputError
 from kinematics.frames import mirror
 from kinematics.hand import JOINT_MARKERS, JOINTS, HandReference, angle_names, build_reference
 from kinematics.hand import hand_angles as compute_hand_angles
+from kinematics.options import SIDE
+from kinematics.options import ProcessOptions as ProcessOptions  # part of this API
+from kinematics.options import problems as options_problems
 from kinematics.outputs import write_outputs as write_outputs  # part of this API
 from kinematics.results import AngleTable as AngleTable
 from kinematics.results import Problem as Problem
@@ -33,30 +36,7 @@ from kinematics.results import SessionResult as SessionResult
 from kinematics.results import TaskResult as TaskResult
 from kinematics.static import StaticPose, reduce_static
 
-
-@dataclass(frozen=True)
-class ProcessOptions:
-    """Parameters of one processing run (all recorded in the report)."""
-
-    side: str = "auto"  # "auto" | "right" | "left"
-    cmc34: str = "auto"  # "auto" | "measured" | "interpolate"
-    max_gap: int = 10  # frames; longer gaps stay missing
-    lowpass_hz: float | None = None  # 4th-order zero-lag Butterworth on markers; None = off
-    profile: str | None = None  # marker-set profile: a built-in name or a JSON/TOML file path
-    arm_mapping: Mapping[str, tuple[str, str]] | None = None  # column -> (output, component)
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "side": self.side,
-            "cmc34": self.cmc34,
-            "max_gap": self.max_gap,
-            "lowpass_hz": self.lowpass_hz,
-            "profile": self.profile or markers.DEFAULT_PROFILE,
-            "arm_mapping": {k: list(v) for k, v in (self.arm_mapping or {}).items()} or None,
-        }
-
-
-SIDES = ("auto", "right", "left")
+SIDES = SIDE.values  # "auto", "right", "left"
 #: |Ab/Ad| (degrees) past which a frame is reported as near the ZXY singularity.
 NEAR_GIMBAL_DEG = 85.0
 
@@ -69,16 +49,9 @@ def read(path: str | Path, *, name: str | None = None) -> Capture:
 
 
 def _check_options(options: ProcessOptions) -> None:
-    if options.side not in SIDES:
-        raise KinematicsInputError(f"side {options.side!r}: expected one of {', '.join(SIDES)}")
-    if options.cmc34 not in cmc34.CMC34_MODES:
-        raise KinematicsInputError(
-            f"cmc34 {options.cmc34!r}: expected one of {', '.join(cmc34.CMC34_MODES)}"
-        )
-    if options.max_gap < 0:
-        raise KinematicsInputError(f"max gap {options.max_gap}: expected 0 or more frames")
-    if options.lowpass_hz is not None and options.lowpass_hz <= 0:
-        raise KinematicsInputError(f"low-pass {options.lowpass_hz} Hz: expected a positive cutoff")
+    found = options_problems(options)
+    if found:
+        raise KinematicsInputError(" ".join(found))
 
 
 @dataclass(frozen=True)
@@ -123,9 +96,10 @@ def check_session(
 
     Each capture is checked on its own so that every file's problems are reported at once.
     """
-    problems: list[Problem] = []
+    problems: list[Problem] = [Problem("options", m) for m in options_problems(options)]
+    if problems:
+        return problems
     try:
-        _check_options(options)
         profile = markers.load_profile(options.profile)
     except KinematicsInputError as exc:
         return [Problem("options", str(exc))]

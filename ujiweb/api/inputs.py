@@ -13,9 +13,9 @@ import math
 from django.conf import settings
 from rest_framework import serializers
 
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import OPTIONS, Option, ProcessOptions
 from ujiweb.sharing.models import Release, Visibility
-from ujiweb.studies.models import Cmc34Mode, Handedness, Sex, Side
+from ujiweb.studies.models import Handedness, Sex
 from ujiweb.studies.services import SubjectSpec, TrialUpload
 
 INT32 = 2**31 - 1
@@ -89,23 +89,34 @@ class TrialLabels(serializers.Serializer):
     )
 
 
-class OptionFields(serializers.Serializer):
-    side = serializers.ChoiceField(choices=Side.choices, required=False)
-    cmc34 = serializers.ChoiceField(choices=Cmc34Mode.choices, required=False)
-    max_gap = serializers.IntegerField(required=False, min_value=0, max_value=1_000_000)
-    lowpass_hz = FiniteFloatField(required=False, allow_null=True)
-    profile = serializers.CharField(required=False, allow_blank=True, max_length=200)
+def _option_input(option: Option) -> serializers.Field:
+    """The API input of one processing option: every one is optional (left out, it keeps
+    the session's or the default value); the services check the values with the library."""
+    if option.kind == "choice":
+        return serializers.ChoiceField(
+            choices=option.choices, required=False, help_text=option.help
+        )
+    if option.kind == "frames":
+        return serializers.IntegerField(
+            required=False, min_value=0, max_value=1_000_000, help_text=option.help
+        )
+    if option.kind == "hertz":
+        return FiniteFloatField(required=False, allow_null=True, help_text=option.help)
+    return serializers.CharField(
+        required=False, allow_blank=True, max_length=200, help_text=option.help
+    )
 
+
+class _OptionFieldsBase(serializers.Serializer):
     def options(self, base: ProcessOptions) -> ProcessOptions:
         """``base`` with the fields that were sent."""
-        d = self.validated_data
-        return ProcessOptions(
-            side=d.get("side", base.side),
-            cmc34=d.get("cmc34", base.cmc34),
-            max_gap=d.get("max_gap", base.max_gap),
-            lowpass_hz=d["lowpass_hz"] if "lowpass_hz" in d else base.lowpass_hz,
-            profile=(d["profile"] or None) if "profile" in d else base.profile,
-        )
+        return ProcessOptions.from_values(base.values() | dict(self.validated_data))
+
+
+#: The processing options, one input each, named as the options are (kinematics.options).
+OptionFields = type(
+    "OptionFields", (_OptionFieldsBase,), {o.name: _option_input(o) for o in OPTIONS}
+)
 
 
 class SessionUpload(OptionFields):

@@ -13,6 +13,7 @@ from django.urls import reverse
 from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
+from kinematics.options import OPTIONS
 from ujiweb.labs import policy
 from ujiweb.labs.models import Lab
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus
@@ -128,12 +129,16 @@ class Sharing(serializers.Serializer):
     release_to = serializers.CharField(allow_null=True)
 
 
-class Options(serializers.Serializer):
-    side = serializers.CharField()
-    cmc34 = serializers.CharField()
-    max_gap = serializers.IntegerField()
-    lowpass_hz = serializers.FloatField(allow_null=True)
-    profile = serializers.CharField()
+_OPTION_OUTPUTS = {  # by kinematics.options.Option.kind
+    "choice": lambda o: serializers.CharField(help_text=o.help),
+    "frames": lambda o: serializers.IntegerField(help_text=o.help),
+    "hertz": lambda o: serializers.FloatField(allow_null=True, help_text=o.help),
+    "name": lambda o: serializers.CharField(help_text=o.help),
+}
+#: A session's processing options, named as the options are (kinematics.options).
+Options = type(
+    "Options", (serializers.Serializer,), {o.name: _OPTION_OUTPUTS[o.kind](o) for o in OPTIONS}
+)
 
 
 class RunBrief(serializers.Serializer):
@@ -185,13 +190,7 @@ class SessionSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(Options)
     def get_options(self, obj: Session) -> dict:
-        return {
-            "side": obj.side,
-            "cmc34": obj.cmc34,
-            "max_gap": obj.max_gap,
-            "lowpass_hz": obj.lowpass_hz,
-            "profile": obj.profile,
-        }
+        return {o.name: getattr(obj, o.name) for o in OPTIONS}
 
     @extend_schema_field(Sharing)
     def get_sharing(self, obj: Session) -> dict:

@@ -7,13 +7,12 @@ when it is created, so replacing a file later never changes what an earlier run 
 
 from __future__ import annotations
 
-import dataclasses
 import uuid
 
 from django.conf import settings
 from django.db import models
 
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import ProcessOptions
 from ujiweb.studies.models import Session, StoredFile, Trial
 
 
@@ -38,7 +37,7 @@ class ProcessingRun(models.Model):
     stage = models.CharField(max_length=200, blank=True, help_text="What the worker is doing.")
     error = models.TextField(blank=True, help_text="Shown to the user when the run failed.")
     error_detail = models.TextField(blank=True, help_text="For administrators only.")
-    # kinematics.pipeline.ProcessOptions as a dict.
+    # The processing options by name (kinematics.options.ProcessOptions.values()).
     parameters = models.JSONField(default=dict)
     code_version = models.CharField(max_length=100, blank=True)
     # [{"role": "ref1"|"ref2"|"task", "trial": uuid|None, "file": uuid, "name", "sha256"}]
@@ -93,8 +92,7 @@ class ProcessingRun(models.Model):
 
     def process_options(self) -> ProcessOptions:
         """The options the run was queued with (keys a later version dropped are ignored)."""
-        known = {f.name for f in dataclasses.fields(ProcessOptions)}
-        return ProcessOptions(**{k: v for k, v in self.parameters.items() if k in known})
+        return ProcessOptions.from_values(self.parameters)
 
 
 class TrialResult(models.Model):

@@ -17,7 +17,7 @@ from django.db import IntegrityError, transaction
 from django.db.models import Q
 from django.utils import timezone
 
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
 from ujiweb.processing import formats
 from ujiweb.processing.models import ACTIVE_STATUSES, AngleSummary, ProcessingRun, RunStatus
@@ -55,7 +55,7 @@ def queue_run(
         with transaction.atomic():
             run = ProcessingRun.objects.create(
                 session=session,
-                parameters=_parameters(options),
+                parameters=options.values(),
                 code_version=code_version(),
                 inputs=inputs,
                 input_checksums=checksums,
@@ -146,16 +146,6 @@ def _input(role: str, trial: Trial | None, stored: StoredFile) -> dict:
         "file": str(stored.public_id),
         "name": stored.original_name,
         "sha256": stored.sha256,
-    }
-
-
-def _parameters(options: ProcessOptions) -> dict:
-    return {
-        "side": options.side,
-        "cmc34": options.cmc34,
-        "max_gap": options.max_gap,
-        "lowpass_hz": options.lowpass_hz,
-        "profile": options.profile,
     }
 
 

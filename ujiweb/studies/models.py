@@ -18,7 +18,8 @@ import uuid
 from django.conf import settings
 from django.db import models
 
-from kinematics.pipeline import ProcessOptions
+from kinematics import options
+from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
 from ujiweb.sharing.models import Consortium, Release, Visibility
 
@@ -35,18 +36,6 @@ class Handedness(models.TextChoices):
     LEFT = "left", "Left-handed"
     AMBIDEXTROUS = "ambidextrous", "Ambidextrous"
     UNSPECIFIED = "unspecified", "Not recorded"
-
-
-class Side(models.TextChoices):
-    AUTO = "auto", "Detect from the markers"
-    RIGHT = "right", "Right hand"
-    LEFT = "left", "Left hand"
-
-
-class Cmc34Mode(models.TextChoices):
-    AUTO = "auto", "Measured when the markers are present, else interpolated"
-    MEASURED = "measured", "Measured (CMC3/CMC4 markers required)"
-    INTERPOLATE = "interpolate", "Interpolated from the neighbouring metacarpals"
 
 
 class FileKind(models.TextChoices):
@@ -204,13 +193,26 @@ class Session(models.Model):
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
     subject = models.ForeignKey(Subject, on_delete=models.CASCADE, related_name="sessions")
     date = models.DateField()
-    side = models.CharField(max_length=8, choices=Side.choices, default=Side.AUTO)
+    # The processing options (kinematics.options): what the next run uses (each run records
+    # its own copy). The column sizes are the database's; names, choices and defaults are not.
+    side = models.CharField(
+        max_length=8,
+        choices=options.SIDE.choices,
+        default=options.SIDE.default,
+        help_text=options.SIDE.help,
+    )
     protocol = models.CharField(max_length=200, blank=True)
-    # Processing options: what the next run uses (each run records its own copy).
-    cmc34 = models.CharField(max_length=16, choices=Cmc34Mode.choices, default=Cmc34Mode.AUTO)
-    max_gap = models.PositiveIntegerField(default=10, help_text="Longest gap filled, in frames.")
-    lowpass_hz = models.FloatField(null=True, blank=True, help_text="Empty: no filter.")
-    profile = models.CharField(max_length=200, blank=True, help_text="Marker-set profile.")
+    cmc34 = models.CharField(
+        max_length=16,
+        choices=options.CMC34.choices,
+        default=options.CMC34.default,
+        help_text=options.CMC34.help,
+    )
+    max_gap = models.PositiveIntegerField(
+        default=options.MAX_GAP.default, help_text=options.MAX_GAP.help
+    )
+    lowpass_hz = models.FloatField(null=True, blank=True, help_text=options.LOWPASS_HZ.help)
+    profile = models.CharField(max_length=200, blank=True, help_text=options.PROFILE.help)
     ref1 = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
     ref2 = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
     notes = models.TextField(blank=True)
@@ -270,13 +272,13 @@ class Session(models.Model):
 
     def process_options(self) -> ProcessOptions:
         """The options the session's next run uses."""
-        return ProcessOptions(
-            side=self.side,
-            cmc34=self.cmc34,
-            max_gap=self.max_gap,
-            lowpass_hz=self.lowpass_hz,
-            profile=self.profile or None,
-        )
+        return ProcessOptions.from_values({o.name: getattr(self, o.name) for o in options.OPTIONS})
+
+    def set_process_options(self, chosen: ProcessOptions) -> list[str]:
+        """Take ``chosen`` as the session's options; returns the fields to save."""
+        for name, value in chosen.values().items():
+            setattr(self, name, "" if value is None and name == "profile" else value)
+        return [o.name for o in options.OPTIONS]
 
 
 class Trial(models.Model):

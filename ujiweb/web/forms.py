@@ -11,18 +11,31 @@ from django import forms
 from django.utils import timezone
 
 from kinematics.markers import builtin_profiles
-from kinematics.pipeline import ProcessOptions
-from ujiweb.studies.models import (
-    FEIX_CHOICES,
-    Cmc34Mode,
-    Handedness,
-    Sex,
-    Side,
-    Subject,
-)
+from kinematics.options import OPTIONS, Option, ProcessOptions
+from ujiweb.studies.models import FEIX_CHOICES, Handedness, Sex, Subject
 from ujiweb.studies.services import SubjectSpec, TrialUpload, UploadRejected
 
 NEW_SUBJECT = ""
+
+
+def _option_field(option: Option) -> forms.Field:
+    """The form field of one processing option; the service checks the values it lets through
+    with the library's :func:`kinematics.options.problems`."""
+    common = {"label": option.label, "help_text": option.help}
+    if option.kind == "choice":
+        return forms.ChoiceField(choices=option.choices, initial=option.default, **common)
+    if option.kind == "frames":
+        return forms.IntegerField(min_value=0, initial=option.default, **common)
+    if option.kind == "hertz":
+        return forms.FloatField(min_value=0.01, required=False, **common)
+    # A marker-set profile: the built-in ones by name (the choices are set per form).
+    return forms.ChoiceField(choices=(), required=False, **common)
+
+
+#: A form of the processing options alone, one field each, named as the options are.
+ProcessOptionsForm = type(
+    "ProcessOptionsForm", (forms.Form,), {o.name: _option_field(o) for o in OPTIONS}
+)
 
 
 class SubjectChoice(forms.ModelChoiceField):
@@ -30,7 +43,7 @@ class SubjectChoice(forms.ModelChoiceField):
         return f"{obj.code} ({obj.lab.name})"
 
 
-class SessionUploadForm(forms.Form):
+class SessionUploadForm(ProcessOptionsForm):
     lab = forms.ModelChoiceField(queryset=None, empty_label=None, label="Lab")
     subject = SubjectChoice(
         queryset=None,
@@ -62,16 +75,6 @@ class SessionUploadForm(forms.Form):
     ref1 = forms.FileField(label="Ref1", help_text="Static reference: flat hand.")
     ref2 = forms.FileField(label="Ref2", help_text="Static reference: thumb curled.")
 
-    side = forms.ChoiceField(choices=Side.choices, initial=Side.AUTO, label="Hand")
-    cmc34 = forms.ChoiceField(choices=Cmc34Mode.choices, initial=Cmc34Mode.AUTO, label="CMC3/CMC4")
-    max_gap = forms.IntegerField(
-        min_value=0, initial=ProcessOptions().max_gap, label="Fill gaps up to (frames)"
-    )
-    lowpass_hz = forms.FloatField(
-        min_value=0.01, required=False, label="Low-pass (Hz)", help_text="Empty: no filter."
-    )
-    profile = forms.ChoiceField(choices=(), required=False, label="Marker set")
-
     def __init__(self, *args, labs, subjects, **kwargs):
         super().__init__(*args, **kwargs)
         self.fields["lab"].queryset = labs
@@ -102,14 +105,7 @@ class SessionUploadForm(forms.Form):
         )
 
     def options(self) -> ProcessOptions:
-        data = self.cleaned_data
-        return ProcessOptions(
-            side=data["side"],
-            cmc34=data["cmc34"],
-            max_gap=data["max_gap"],
-            lowpass_hz=data["lowpass_hz"],
-            profile=data["profile"] or None,
-        )
+        return ProcessOptions.from_values(self.cleaned_data)
 
 
 class TaskForm(forms.Form):

@@ -11,7 +11,7 @@ from rest_framework.decorators import action
 from rest_framework.exceptions import ValidationError
 from rest_framework.response import Response
 
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import ProcessOptions
 from ujiweb.api import inputs
 from ujiweb.api.serializers import (
     DeletionSerializer,

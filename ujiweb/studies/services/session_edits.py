@@ -11,7 +11,7 @@ import datetime as dt
 from django.core.files import File
 from django.db import transaction
 
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import ProcessOptions
 from ujiweb.labs import policy
 from ujiweb.labs.policy import Action
 from ujiweb.processing import services as processing
@@ -78,12 +78,7 @@ def reprocess_session(
             problems = options_problems(options)
             if problems:
                 raise UploadRejected(problems)
-            session.side = options.side
-            session.cmc34 = options.cmc34
-            session.max_gap = options.max_gap
-            session.lowpass_hz = options.lowpass_hz
-            session.profile = options.profile or ""
-            session.save(update_fields=["side", "cmc34", "max_gap", "lowpass_hz", "profile"])
+            session.save(update_fields=session.set_process_options(options))
         return processing.queue_run(session=session, options=session.process_options(), user=user)
 
 

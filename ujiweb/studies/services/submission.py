@@ -16,7 +16,7 @@ from pathlib import Path
 from django.core.files import File
 from django.db import IntegrityError, transaction
 
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import ProcessOptions
 from ujiweb.labs import policy
 from ujiweb.labs.models import Lab
 from ujiweb.labs.policy import Action

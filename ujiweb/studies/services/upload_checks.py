@@ -16,13 +16,14 @@ from pathlib import Path
 
 from django.core.files import File
 
+from kinematics import options as kinematics_options
 from kinematics import pipeline
 from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
-from kinematics.pipeline import ProcessOptions
+from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
 from ujiweb.studies import files
-from ujiweb.studies.models import FEIX_GRASPS, Cmc34Mode, FileKind, Side, StoredFile
+from ujiweb.studies.models import FEIX_GRASPS, FileKind, StoredFile
 from ujiweb.studies.services.problems import UploadProblem
 
 log = logging.getLogger(__name__)
@@ -47,32 +48,12 @@ class TrialUpload:
 
 
 def options_problems(options: ProcessOptions) -> list[UploadProblem]:
-    def p(message: str) -> UploadProblem:
-        return UploadProblem("options", "", message)
-
-    out: list[UploadProblem] = []
-    if options.side not in Side.values:
-        out.append(p(f"The side must be one of {', '.join(Side.values)}; got {options.side!r}."))
-    if options.cmc34 not in Cmc34Mode.values:
-        out.append(
-            p(
-                f"The CMC3/CMC4 mode must be one of {', '.join(Cmc34Mode.values)}; "
-                f"got {options.cmc34!r}."
-            )
-        )
-    if not isinstance(options.max_gap, int) or options.max_gap < 0:
-        out.append(
-            p(
-                f"The gap limit must be a whole number of frames, 0 or more; "
-                f"got {options.max_gap!r}."
-            )
-        )
-    if options.lowpass_hz is not None and not options.lowpass_hz > 0:
-        out.append(p(f"The low-pass cut-off must be above 0 Hz; got {options.lowpass_hz}."))
-    if options.profile and ("/" in options.profile or "\\" in options.profile):
-        # A profile path would read a file on the worker's machine: only built-in names.
-        out.append(p("Choose a built-in marker-set profile by name."))
-    return out
+    """The library's problems with ``options``, for the form's options; a profile must be
+    a built-in name (a path would read a file on the worker's machine)."""
+    return [
+        UploadProblem("options", "", message)
+        for message in kinematics_options.problems(options, profile_files=False)
+    ]
 
 
 def trial_problems(trials: Sequence[TrialUpload]) -> list[UploadProblem]:
