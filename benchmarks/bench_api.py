@@ -139,8 +139,7 @@ def add_trials(user, own_lab, long_trial, n: int) -> None:
 
     from ujiweb.labs import services as labs
     from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
-    from ujiweb.sharing.models import Visibility
-    from ujiweb.studies.models import Session, Subject, Trial
+    from ujiweb.studies.models import Session, Subject, Trial, Visibility
 
     t0 = time.perf_counter()
     sharer = labs.create_lab(name="Sharing Lab")

@@ -125,14 +125,14 @@ LOWPASS_HZ = Option(
     "lowpass_hz",
     kind="hertz",
     label="Low-pass (Hz)",
-    help="Cutoff of a 4th-order zero-lag Butterworth filter on the markers; empty: no filter.",
+    help="Zero-lag Butterworth cutoff on the markers, in Hz; empty: no filter.",
     flag="--lowpass",
 )
 PROFILE = Option(
     "profile",
     kind="name",
     label="Marker set",
-    help="Marker-set profile: a built-in name (on the command line also a JSON/TOML file).",
+    help="Marker-set profile: a built-in name (command line: also a file).",
     flag="--markers",
 )
 

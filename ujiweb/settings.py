@@ -352,7 +352,7 @@ SPECTACULAR_SETTINGS = {
     # Separate request and response components, so uploads appear as files.
     "COMPONENT_SPLIT_REQUEST": True,
     "ENUM_NAME_OVERRIDES": {
-        "VisibilityEnum": "ujiweb.sharing.models.Visibility",
+        "VisibilityEnum": "ujiweb.studies.models.Visibility",
         "RunStatusEnum": "ujiweb.processing.models.RunStatus",
     },
     # Swagger UI and Redoc from drf-spectacular-sidecar, served from static (no CDN).

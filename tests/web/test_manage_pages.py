@@ -11,8 +11,7 @@ from ujiweb.audit.models import AuditAction, AuditEvent
 from ujiweb.labs import services as labs
 from ujiweb.labs.models import Role
 from ujiweb.processing.tasks import process_run
-from ujiweb.sharing.models import Visibility
-from ujiweb.studies.models import Session, StoredFile, Subject
+from ujiweb.studies.models import Session, StoredFile, Subject, Visibility
 
 pytestmark = pytest.mark.django_db
 

@@ -31,11 +31,10 @@ from rest_framework.test import APIClient
 
 from ujiweb.api import services as tokens
 from ujiweb.audit.models import AuditAction, AuditEvent
-from ujiweb.labs.models import Role
+from ujiweb.labs.models import Consortium, Role
 from ujiweb.processing.tasks import process_run
 from ujiweb.sharing import services as sharing
-from ujiweb.sharing.models import Consortium, Release, Visibility
-from ujiweb.studies.models import Session
+from ujiweb.studies.models import Release, Session, Visibility
 
 pytestmark = pytest.mark.django_db
 

@@ -9,11 +9,11 @@ import pytest
 from django.core.exceptions import PermissionDenied
 from django.http import Http404
 
-from ujiweb.labs import policy
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.labs import selectors as labs
 from ujiweb.labs import services as lab_services
 from ujiweb.labs.models import Role
-from ujiweb.labs.policy import Action
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.models import RunStatus
 from ujiweb.processing.tasks import process_run

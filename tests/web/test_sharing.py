@@ -9,17 +9,16 @@ from django.core.exceptions import PermissionDenied
 from django.http import Http404
 from django.utils import timezone
 
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.audit.models import AuditAction, AuditEvent
-from ujiweb.labs import policy
-from ujiweb.labs.models import Role
-from ujiweb.labs.policy import Action
+from ujiweb.labs.models import Consortium, Role
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.tasks import process_run
 from ujiweb.sharing import services as sharing
-from ujiweb.sharing.models import Consortium, Release, Visibility
 from ujiweb.sharing.services import SharingRejected
 from ujiweb.studies import selectors as studies
-from ujiweb.studies.models import Session
+from ujiweb.studies.models import Release, Session, Visibility
 
 pytestmark = pytest.mark.django_db
 

@@ -14,8 +14,7 @@ from django.conf import settings
 from rest_framework import serializers
 
 from kinematics.options import OPTIONS, Option, ProcessOptions
-from ujiweb.sharing.models import Release, Visibility
-from ujiweb.studies.models import Handedness, Sex
+from ujiweb.studies.models import Handedness, Release, Sex, Visibility
 from ujiweb.studies.services import SubjectSpec, TrialUpload
 
 INT32 = 2**31 - 1

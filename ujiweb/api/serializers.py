@@ -14,7 +14,7 @@ from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
 from kinematics.options import OPTIONS
-from ujiweb.labs import policy
+from ujiweb.access import policy
 from ujiweb.labs.models import Lab
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus
 from ujiweb.studies.models import FEIX_GRASPS, Session, StoredFile, Subject, Trial

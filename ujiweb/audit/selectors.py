@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from django.db import models
 
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.audit.models import AuditEvent
-from ujiweb.labs import policy
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
 
 
 def events_of(user, lab: Lab) -> models.QuerySet[AuditEvent]:

@@ -1,4 +1,8 @@
-"""Labs and who belongs to them. Every piece of data is owned by exactly one lab."""
+"""Labs, who belongs to them, and the consortia they form.
+
+Every piece of data is owned by exactly one lab. A consortium is a named group of labs that
+a session can be shared with in one choice (see ``studies.models.Visibility``).
+"""
 
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ class Role(models.TextChoices):
 
 
 class Lab(models.Model):
-    # Scoping path from this model to its owning lab, read by ujiweb.labs.policy.
+    # Scoping path from this model to its owning lab, read by ujiweb.access.policy.
     LAB_LOOKUP = ""
 
     public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
@@ -53,3 +57,22 @@ class Membership(models.Model):
 
     def __str__(self) -> str:
         return f"{self.user} in {self.lab} ({self.role})"
+
+
+class Consortium(models.Model):
+    """A named group of labs a session can be shared with in one choice (created in the admin)."""
+
+    public_id = models.UUIDField(default=uuid.uuid4, unique=True, editable=False)
+    name = models.CharField(max_length=200, unique=True)
+    slug = models.SlugField(max_length=64, unique=True)
+    labs = models.ManyToManyField(Lab, related_name="consortia", blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        # Created by the sharing app before it moved here; the table keeps its name.
+        db_table = "sharing_consortium"
+        ordering = ["name"]
+        verbose_name_plural = "consortia"
+
+    def __str__(self) -> str:
+        return self.name

@@ -5,9 +5,9 @@ from __future__ import annotations
 from django.db import models
 from django.http import Http404
 
-from ujiweb.labs import policy
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab, Membership
-from ujiweb.labs.policy import Action
 
 
 def labs_for(user, action: Action = Action.VIEW) -> models.QuerySet[Lab]:

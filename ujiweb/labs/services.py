@@ -8,8 +8,8 @@ from django.db import IntegrityError, transaction
 from django.db.models import Q
 from django.utils.text import slugify
 
+from ujiweb.access import policy
 from ujiweb.audit import services as audit
-from ujiweb.labs import policy
 from ujiweb.labs.models import Lab, Membership, Role
 
 

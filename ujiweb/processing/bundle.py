@@ -26,8 +26,8 @@ import zipfile
 
 from django.utils import timezone
 
-from ujiweb.labs import policy
-from ujiweb.labs.policy import Action
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.processing.models import ProcessingRun, RunStatus
 from ujiweb.studies.models import FEIX_GRASPS, Session, StoredFile
 

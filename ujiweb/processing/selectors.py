@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from django.db import models
 
-from ujiweb.labs import policy
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
 from ujiweb.processing import formats
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
 from ujiweb.studies.models import Session, Trial

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from django.db import models
 
-from ujiweb.labs import policy
-from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
-from ujiweb.sharing.models import Consortium, Release, Visibility
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
+from ujiweb.labs.models import Consortium, Lab
+from ujiweb.studies.models import Release, Visibility
 
 
 def share_targets(user, session) -> tuple[models.QuerySet[Lab], models.QuerySet[Consortium]]:

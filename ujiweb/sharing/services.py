@@ -9,12 +9,12 @@ from dataclasses import dataclass
 from django.db import transaction
 from django.utils import timezone
 
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.audit import services as audit
 from ujiweb.audit.models import AuditAction
-from ujiweb.labs import policy
-from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
-from ujiweb.sharing.models import Consortium, Release, Visibility
+from ujiweb.labs.models import Consortium, Lab
+from ujiweb.studies.models import Release, Visibility
 
 
 @dataclass(frozen=True)

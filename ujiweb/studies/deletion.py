@@ -21,10 +21,10 @@ from django.conf import settings
 from django.db import models, transaction
 from django.utils import timezone
 
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.audit import services as audit
 from ujiweb.audit.models import AuditAction
-from ujiweb.labs import policy
-from ujiweb.labs.policy import Action
 from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
 from ujiweb.processing.services import RunInProgress
 from ujiweb.studies import files

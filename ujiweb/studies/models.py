@@ -7,8 +7,22 @@ kept byte for byte in the storage backend with its size and SHA-256.
 
 Besides ``LAB_LOOKUP`` (the path to the owning lab), each model that lives under a session
 names the path to it in ``SESSION_LOOKUP``: the access policy lets a user read an object of
-another lab when the session it belongs to is shared with them (see
-:mod:`ujiweb.sharing.models`).
+another lab when the session it belongs to is shared with them.
+
+Sharing
+-------
+Who besides its own lab may read a session: visibility, consortia and embargoes.
+
+Every session has a *visibility*. ``private`` (the default): only the members of the lab that
+owns it. ``labs``: also every member of the labs it is shared with. ``consortium``: also every
+member of the labs of one named consortium. ``public``: every signed-in user of the database.
+
+A private or lab-shared session may carry an *embargo*: from the embargo date on (the day
+itself included, in the server's time zone) it is read as if its visibility were
+``release_to`` (the consortium or the public), with nothing to do on that day. The fields
+live on :class:`Session` and are set by ``sharing.services.set_visibility``; what they allow
+is decided in :mod:`ujiweb.access.policy` only. Sharing only ever grants reading:
+uploading, reprocessing, sharing and deleting stay with the owning lab's roles.
 """
 
 from __future__ import annotations
@@ -20,8 +34,7 @@ from django.db import models
 
 from kinematics import options
 from kinematics.options import ProcessOptions
-from ujiweb.labs.models import Lab
-from ujiweb.sharing.models import Consortium, Release, Visibility
+from ujiweb.labs.models import Consortium, Lab
 
 
 class Sex(models.TextChoices):
@@ -36,6 +49,20 @@ class Handedness(models.TextChoices):
     LEFT = "left", "Left-handed"
     AMBIDEXTROUS = "ambidextrous", "Ambidextrous"
     UNSPECIFIED = "unspecified", "Not recorded"
+
+
+class Visibility(models.TextChoices):
+    PRIVATE = "private", "Private to its lab"
+    LABS = "labs", "Shared with chosen labs"
+    CONSORTIUM = "consortium", "Shared with a consortium"
+    PUBLIC = "public", "Public (every signed-in user)"
+
+
+class Release(models.TextChoices):
+    """What an embargoed session becomes on its embargo date."""
+
+    CONSORTIUM = "consortium", "The consortium"
+    PUBLIC = "public", "The public"
 
 
 class FileKind(models.TextChoices):
@@ -216,7 +243,7 @@ class Session(models.Model):
     ref1 = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
     ref2 = models.ForeignKey(StoredFile, on_delete=models.PROTECT, related_name="+")
     notes = models.TextField(blank=True)
-    # Sharing (ujiweb.sharing.models explains the rules; ujiweb.labs.policy applies them).
+    # Sharing (the module docstring explains the rules; ujiweb.access.policy applies them).
     visibility = models.CharField(
         max_length=16, choices=Visibility.choices, default=Visibility.PRIVATE
     )

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from django.db import models
 
-from ujiweb.labs import policy
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
 from ujiweb.studies.models import Session, StoredFile, Subject, Trial
 
 

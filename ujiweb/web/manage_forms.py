@@ -9,7 +9,7 @@ from __future__ import annotations
 from django import forms
 
 from ujiweb.labs.models import Role
-from ujiweb.sharing.models import Release, Visibility
+from ujiweb.studies.models import Release, Visibility
 
 
 class InviteForm(forms.Form):

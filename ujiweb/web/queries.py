@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 from django.db.models import OuterRef, Subquery
 
+from ujiweb.access.policy import ROLES_ALLOWED, Action
 from ujiweb.labs import selectors as labs
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import ROLES_ALLOWED, Action
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
 from ujiweb.sharing import selectors as sharing

@@ -9,9 +9,8 @@ import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
 
 from ujiweb.labs import services as labs
-from ujiweb.labs.models import Role
+from ujiweb.labs.models import Consortium, Role
 from ujiweb.processing.models import ProcessingRun, RunStatus
-from ujiweb.sharing.models import Consortium
 from ujiweb.studies.models import Session, Subject
 
 from .conftest import client_for

@@ -12,6 +12,7 @@ from rest_framework.exceptions import ValidationError
 from rest_framework.response import Response
 
 from kinematics.options import ProcessOptions
+from ujiweb.access.policy import Action
 from ujiweb.api import inputs
 from ujiweb.api.serializers import (
     DeletionSerializer,
@@ -24,13 +25,12 @@ from ujiweb.api.views.labs import _valid
 from ujiweb.api.views.subjects import deletion_body
 from ujiweb.audit import services as audit
 from ujiweb.labs import selectors as labs
-from ujiweb.labs.policy import Action
 from ujiweb.processing import bundle
 from ujiweb.processing import selectors as processing
 from ujiweb.sharing import selectors as sharing_selectors
 from ujiweb.sharing import services as sharing
-from ujiweb.sharing.models import Visibility
 from ujiweb.studies import deletion, selectors, services
+from ujiweb.studies.models import Visibility
 
 FILTERS = [
     OpenApiParameter("lab", OpenApiTypes.UUID, description="Only this lab's sessions (its id)."),

@@ -7,12 +7,12 @@ from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema
 from rest_framework import status
 from rest_framework.response import Response
 
+from ujiweb.access.policy import Action
 from ujiweb.api import inputs
 from ujiweb.api.serializers import DeletionSerializer, SubjectSerializer
 from ujiweb.api.views.common import ApiViewSet
 from ujiweb.api.views.labs import _valid
 from ujiweb.labs import selectors as labs
-from ujiweb.labs.policy import Action
 from ujiweb.studies import deletion, selectors, services
 from ujiweb.studies.models import Handedness, Sex
 

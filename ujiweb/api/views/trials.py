@@ -11,13 +11,13 @@ from rest_framework.exceptions import ValidationError
 from rest_framework.renderers import JSONRenderer
 from rest_framework.response import Response
 
+from ujiweb.access.policy import Action
 from ujiweb.api import inputs, timeseries
 from ujiweb.api.compression import text_response
 from ujiweb.api.serializers import AngleTimeSeries, TrialSerializer, TrialSummary
 from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, CSVRenderer, file_response
 from ujiweb.api.views.labs import _valid
 from ujiweb.audit import services as audit
-from ujiweb.labs.policy import Action
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.models import TrialResult
 from ujiweb.studies import selectors, services

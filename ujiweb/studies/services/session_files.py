@@ -12,8 +12,8 @@ from pathlib import Path
 from django.core.files import File
 from django.db import transaction
 
-from ujiweb.labs import policy
-from ujiweb.labs.policy import Action
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.processing import services as processing
 from ujiweb.processing.services import RunInProgress
 from ujiweb.studies import files

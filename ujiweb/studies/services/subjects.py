@@ -7,9 +7,9 @@ from dataclasses import dataclass, fields, replace
 
 from django.db import IntegrityError, transaction
 
-from ujiweb.labs import policy
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
 from ujiweb.studies.models import Handedness, Sex, Subject
 from ujiweb.studies.services.problems import UploadProblem, UploadRejected
 

@@ -17,9 +17,9 @@ from django.core.files import File
 from django.db import IntegrityError, transaction
 
 from kinematics.options import ProcessOptions
-from ujiweb.labs import policy
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab
-from ujiweb.labs.policy import Action
 from ujiweb.processing import services as processing
 from ujiweb.studies import files
 from ujiweb.studies.models import Session, StoredFile, Subject, Trial

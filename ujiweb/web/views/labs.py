@@ -9,10 +9,10 @@ from django.http import Http404
 from django.shortcuts import redirect, render
 from django.views.decorators.http import require_GET, require_POST
 
+from ujiweb.access.policy import ROLES_ALLOWED, Action
 from ujiweb.audit import selectors as audit
 from ujiweb.labs import selectors as labs
 from ujiweb.labs import services
-from ujiweb.labs.policy import ROLES_ALLOWED, Action
 from ujiweb.web.manage_forms import InviteForm, RemoveForm, RoleForm
 
 #: The activity page shows this many of the newest events.

@@ -9,7 +9,7 @@ from django.shortcuts import redirect, render
 from django.urls import reverse
 from django.views.decorators.http import require_http_methods
 
-from ujiweb.labs.policy import Action
+from ujiweb.access.policy import Action
 from ujiweb.processing.services import RunInProgress
 from ujiweb.sharing import selectors as sharing_selectors
 from ujiweb.sharing import services as sharing

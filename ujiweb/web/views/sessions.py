@@ -9,7 +9,7 @@ from django.shortcuts import redirect, render
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_GET, require_POST
 
-from ujiweb.labs.policy import Action
+from ujiweb.access.policy import Action
 from ujiweb.processing import services as processing
 from ujiweb.studies import selectors as studies
 from ujiweb.studies import services

@@ -25,7 +25,10 @@ Each model names the path from itself to its owning lab in a ``LAB_LOOKUP`` clas
 (``""`` for :class:`~ujiweb.labs.models.Lab` itself, ``"subject__lab"`` for a session...) and,
 when it lives under a session, the path to that session in ``SESSION_LOOKUP`` (``""`` for the
 session itself, ``"sessions"`` for a subject, which is read when one of its sessions is), so
-this module imports no other app's models. The session model is found by following the path.
+the rules below are written once, for labs and for sessions, whatever the model scoped.
+
+This module sits above the models it reads (``labs.models``, ``studies.models``) and below
+every selector and service; it imports nothing else of the project.
 
 An object the user cannot read is reported as missing (404), never as forbidden: its
 existence is itself data. An object the user reads but may not change is forbidden (403).
@@ -41,8 +44,8 @@ from django.db import models
 from django.http import Http404
 from django.utils import timezone
 
-from ujiweb.labs.models import Lab, Membership, Role
-from ujiweb.sharing.models import Consortium, Release, Visibility
+from ujiweb.labs.models import Consortium, Lab, Membership, Role
+from ujiweb.studies.models import Release, Session, Visibility
 
 M = TypeVar("M", bound=models.Model)
 
@@ -89,18 +92,18 @@ def labs(user, action: Action = Action.VIEW) -> models.QuerySet[Lab]:
     return Lab.objects.filter(pk__in=lab_ids(user, action))
 
 
-def shared_session_ids(user, session_model: type[models.Model]) -> models.QuerySet:
+def shared_session_ids(user) -> models.QuerySet:
     """Ids of the sessions ``user`` reads through sharing, as a subquery.
 
     Sessions of the user's own labs may be among them; callers OR this with membership.
     """
     if not _signed_in(user):
-        return session_model._default_manager.none().values("pk")
+        return Session.objects.none().values("pk")
     mine = lab_ids(user, Action.VIEW)
     my_consortia = Consortium.labs.through.objects.filter(lab_id__in=mine).values("consortium_id")
-    shared_with_mine = session_model.shared_with.through.objects.filter(  # type: ignore[attr-defined]
-        lab_id__in=mine
-    ).values("session_id")
+    shared_with_mine = Session.shared_with.through.objects.filter(lab_id__in=mine).values(
+        "session_id"
+    )
     released = models.Q(embargo_until__lte=timezone.localdate())
     readable = (
         models.Q(visibility=Visibility.PUBLIC)
@@ -109,11 +112,11 @@ def shared_session_ids(user, session_model: type[models.Model]) -> models.QueryS
         | (released & models.Q(release_to=Release.PUBLIC))
         | (released & models.Q(release_to=Release.CONSORTIUM, consortium__in=my_consortia))
     )
-    return session_model._default_manager.filter(readable).values("pk")
+    return Session.objects.filter(readable).values("pk")
 
 
-def _session_path(model: type[models.Model]) -> tuple[str, type[models.Model], bool] | None:
-    """``(path, session model, many-valued?)`` from ``model`` to its session, or None."""
+def _session_path(model: type[models.Model]) -> tuple[str, bool] | None:
+    """``(path, many-valued?)`` from ``model`` to its session, or None."""
     path = getattr(model, "SESSION_LOOKUP", None)
     if path is None:
         return None
@@ -125,7 +128,9 @@ def _session_path(model: type[models.Model]) -> tuple[str, type[models.Model], b
             raise TypeError(f"{model.__name__}.SESSION_LOOKUP: no field {part!r}") from None
         many = many or field.one_to_many or field.many_to_many
         current = field.related_model
-    return path, current, many
+    if current is not Session:
+        raise TypeError(f"{model.__name__}.SESSION_LOOKUP leads to {current.__name__}, not Session")
+    return path, many
 
 
 def _shared_q(user, model: type[models.Model]) -> models.Q | None:
@@ -133,8 +138,8 @@ def _shared_q(user, model: type[models.Model]) -> models.Q | None:
     found = _session_path(model)
     if found is None:
         return None
-    path, session_model, many = found
-    sessions = shared_session_ids(user, session_model)
+    path, many = found
+    sessions = shared_session_ids(user)
     if not path:
         return models.Q(pk__in=sessions)
     if many:
