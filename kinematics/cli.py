@@ -13,6 +13,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from kinematics.errors import KinematicsInputError
 from kinematics.options import OPTIONS, Option, ProcessOptions, problems
@@ -90,7 +91,7 @@ def _cmd_validate_opensim(args: argparse.Namespace) -> int:
 
 
 #: How each kind of processing option is read from the command line (kinematics.options).
-_CLI_KINDS = {
+_CLI_KINDS: dict[str, dict[str, Any]] = {
     "choice": {"type": str},
     "frames": {"type": int, "metavar": "N"},
     "hertz": {"type": float, "metavar": "HZ"},

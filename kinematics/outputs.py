@@ -14,8 +14,6 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from kinematics import markers
 from kinematics.io.angles_csv import write_angles_csv
 from kinematics.io.mot import write_mot
@@ -80,13 +78,6 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
 
 def _write_report(result: SessionResult, out: Path) -> Path:
     path = out / "report.json"
-    path.write_text(json.dumps(result.report, indent=2, default=_json_default), encoding="utf-8")
+    # The report is plain JSON as built (numbers, strings, lists, dicts): no converter.
+    path.write_text(json.dumps(result.report, indent=2), encoding="utf-8")
     return path
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

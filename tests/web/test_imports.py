@@ -84,8 +84,10 @@ def app_of(module: str) -> str:
 def layer_of(module: str) -> str:
     parts = module.split(".")
     leaf = parts[-1]
-    if leaf == "models" or "migrations" in parts or module == "ujiweb.processing.version":
+    if leaf == "models" or "migrations" in parts:
         return "models"
+    if module in ("ujiweb.problems", "ujiweb.processing.version"):
+        return "models"  # plain data every layer may use
     if app_of(module) == "access":
         return "policy"
     if leaf in ("selectors", "files", "formats", "bundle"):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import uuid
 
-import numpy as np
 import pytest
 from django.core.exceptions import PermissionDenied
 from django.http import Http404
@@ -15,7 +14,7 @@ from ujiweb.labs import selectors as labs
 from ujiweb.labs import services as lab_services
 from ujiweb.labs.models import Role
 from ujiweb.processing import selectors as processing
-from ujiweb.processing.models import RunStatus
+from ujiweb.processing.models import AngleSummary, RunStatus
 from ujiweb.processing.tasks import process_run
 from ujiweb.studies import selectors as studies
 
@@ -26,28 +25,28 @@ pytestmark = pytest.mark.django_db
 def two_labs(user, lab, stranger, submit, sent):
     """One session in the user's lab and one in the stranger's lab."""
     mine = submit(user, lab, code="MINE")
-    theirs_lab = labs.labs_for(stranger).get()
+    theirs_lab = labs.labs_allowing(stranger).get()
     theirs = submit(stranger, theirs_lab, code="THEIRS")
     return mine, theirs
 
 
 def test_lists_hold_only_the_users_labs(user, stranger, two_labs):
     mine, theirs = two_labs
-    assert [s.code for s in studies.subjects_for(user)] == ["MINE"]
-    assert [s.code for s in studies.subjects_for(stranger)] == ["THEIRS"]
-    assert list(studies.sessions_for(user)) == [mine]
-    assert [lab.name for lab in labs.labs_for(user)] == ["Hand Lab"]
+    assert [s.code for s in studies.readable_subjects(user)] == ["MINE"]
+    assert [s.code for s in studies.readable_subjects(stranger)] == ["THEIRS"]
+    assert list(studies.readable_sessions(user)) == [mine]
+    assert [lab.name for lab in labs.labs_allowing(user)] == ["Hand Lab"]
 
 
 def test_another_labs_objects_are_missing_not_forbidden(user, two_labs):
     _, theirs = two_labs
     lookups = [
-        (studies.session_for, theirs.public_id),
-        (studies.subject_for, theirs.subject.public_id),
-        (studies.trial_for, theirs.trials.get().public_id),
-        (studies.file_for, theirs.ref1.public_id),
-        (processing.run_for, theirs.runs.get().public_id),
-        (labs.lab_for, theirs.subject.lab.public_id),
+        (studies.session_by_id, theirs.public_id),
+        (studies.subject_by_id, theirs.subject.public_id),
+        (studies.trial_by_id, theirs.trials.get().public_id),
+        (studies.file_by_id, theirs.ref1.public_id),
+        (processing.run_by_id, theirs.runs.get().public_id),
+        (labs.lab_by_id, theirs.subject.lab.public_id),
     ]
     for selector, public_id in lookups:
         with pytest.raises(Http404):
@@ -56,9 +55,9 @@ def test_another_labs_objects_are_missing_not_forbidden(user, two_labs):
 
 def test_an_unknown_or_malformed_id_is_missing(user, two_labs):
     with pytest.raises(Http404):
-        studies.session_for(user, uuid.uuid4())
+        studies.session_by_id(user, uuid.uuid4())
     with pytest.raises(Http404):
-        studies.session_for(user, "not-a-uuid")
+        studies.session_by_id(user, "not-a-uuid")
 
 
 def test_an_anonymous_user_sees_nothing(two_labs):
@@ -66,9 +65,9 @@ def test_an_anonymous_user_sees_nothing(two_labs):
 
     anonymous = AnonymousUser()
     mine, _ = two_labs
-    assert not studies.sessions_for(anonymous).exists()
+    assert not studies.readable_sessions(anonymous).exists()
     with pytest.raises(Http404):
-        studies.session_for(anonymous, mine.public_id)
+        studies.session_by_id(anonymous, mine.public_id)
 
 
 def test_a_viewer_sees_the_lab_but_may_not_contribute(make_user, lab, two_labs):
@@ -76,9 +75,9 @@ def test_a_viewer_sees_the_lab_but_may_not_contribute(make_user, lab, two_labs):
     viewer = make_user("victor")
     lab_services.add_member(lab=lab, user=viewer, role=Role.VIEWER)
 
-    assert studies.session_for(viewer, mine.public_id) == mine
+    assert studies.session_by_id(viewer, mine.public_id) == mine
     with pytest.raises(PermissionDenied):
-        studies.session_for(viewer, mine.public_id, Action.CONTRIBUTE)
+        studies.session_by_id(viewer, mine.public_id, Action.CONTRIBUTE)
     assert labs.role_in(viewer, lab) == Role.VIEWER
     assert not policy.allows(viewer, Action.MANAGE, lab)
 
@@ -89,7 +88,7 @@ def test_leaving_a_lab_hides_its_data_at_once(user, lab, make_user, two_labs):
     lab_services.add_member(lab=lab, user=boss, role=Role.MANAGER)
     lab_services.remove_member(lab=lab, user=user, by=boss)
     with pytest.raises(Http404):
-        studies.session_for(user, mine.public_id)
+        studies.session_by_id(user, mine.public_id)
 
 
 def test_run_progress_reports_status_and_error_for_the_progress_bar(user, two_labs):
@@ -109,15 +108,16 @@ def test_run_progress_reports_status_and_error_for_the_progress_bar(user, two_la
 
 def test_sessions_carry_their_newest_run(user, two_labs):
     mine, _ = two_labs
-    (row,) = processing.with_latest_run(studies.sessions_for(user))
-    assert row.run_status == RunStatus.QUEUED and row.run_id == mine.runs.get().public_id
+    (row,) = processing.attach_latest_runs(list(studies.readable_sessions(user)))
+    assert row.latest_run["status"] == RunStatus.QUEUED
+    assert row.latest_run["id"] == mine.runs.get().public_id
 
 
 @pytest.fixture
 def processed(user, lab, stranger, submit, sent):
     mine = submit(user, lab, code="MINE")
     process_run.apply(args=[mine.runs.get().pk])
-    theirs_lab = labs.labs_for(stranger).get()
+    theirs_lab = labs.labs_allowing(stranger).get()
     theirs = submit(stranger, theirs_lab, code="THEIRS")
     process_run.apply(args=[theirs.runs.get().pk])
     return mine, theirs
@@ -126,44 +126,18 @@ def processed(user, lab, stranger, submit, sent):
 def test_results_summaries_and_angle_values_are_scoped_too(user, processed):
     mine, theirs = processed
     their_result = theirs.runs.get().trial_results.get()
-    for selector in (processing.summaries_of, processing.angle_data, processing.angle_values):
+    for selector in (processing.summaries_of, processing.angle_data, processing.angle_columns):
         with pytest.raises(Http404):
             selector(user, their_result)
     with pytest.raises(Http404):
-        processing.trial_result_for(user, their_result.public_id)
-    assert {s.trial_result.run.session for s in processing.summaries_for(user)} == {mine}
-
-
-def test_angle_values_are_angle_major_float32_little_endian(user, processed):
-    mine, _ = processed
-    result = processing.latest_result_of_trial(user, mine.trials.get())
-    data = processing.angle_data(user, result)
-
-    names, frames, payload = processing.angle_values(
-        user, result, ["mcp2_flexion", "no_such_angle", "pip3_flexion"]
-    )
-
-    assert names == ["mcp2_flexion", "pip3_flexion"]
-    values = np.frombuffer(payload, dtype="<f4").reshape(2, len(frames))
-    np.testing.assert_array_equal(values[0], data.column("mcp2_flexion"))
-    np.testing.assert_array_equal(values[1], data.column("pip3_flexion"))
-
-
-def test_summaries_for_counts_only_the_newest_succeeded_run_of_each_session(user, processed, sent):
-    from ujiweb.studies import services
-
-    mine, _ = processed
-    second = services.reprocess_session(user=user, session=mine)
-    process_run.apply(args=[second.pk])
-
-    latest = processing.summaries_for(user, angle="mcp2_flexion")
-    assert [s.trial_result.run for s in latest] == [second]
-    assert processing.summaries_for(user, angle="mcp2_flexion", latest_only=False).count() == 2
+        processing.result_by_id(user, their_result.public_id)
+    readable = policy.scope(user, Action.VIEW, AngleSummary.objects.all())
+    assert {s.trial_result.run.session for s in readable} == {mine}
 
 
 def test_the_run_report_is_the_librarys_qc_report(user, processed):
     mine, _ = processed
-    report = processing.run_report(user, processing.latest_succeeded_run(user, mine))
+    report = processing.run_report(user, processing.newest_succeeded_run_of_session(user, mine))
     assert report["input_checksums"] == mine.runs.get().input_checksums
     assert report["parameters"]["cmc34"] == "auto"
 

@@ -21,7 +21,7 @@ from ujiweb.processing.services import RunInProgress
 from ujiweb.processing.worker import Claim, Refusal
 from ujiweb.studies import services as studies
 from ujiweb.studies.models import Session, StoredFile, Subject, Trial
-from ujiweb.studies.services import SubjectSpec, TrialUpload, UploadRejected
+from ujiweb.studies.services import Refused, SubjectSpec, TrialUpload
 
 from .conftest import write_sim
 
@@ -123,7 +123,7 @@ def test_an_unreadable_file_is_reported_on_its_field_and_nothing_is_stored(
     ref1, ref2, _ = sim_files.uploads()
     garbage = SimpleUploadedFile("grasp.csv", b"\x00\x9f\x92garbage, not a capture\n" * 20)
 
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         submit(user, lab, trials=[TrialUpload(file=garbage, label="Grasp")])
 
     assert rejected.value.for_field("trials.0")
@@ -135,7 +135,7 @@ def test_an_unreadable_file_is_reported_on_its_field_and_nothing_is_stored(
 def test_an_empty_file_is_reported_in_plain_words(user, lab, submit, sent):
     empty = SimpleUploadedFile("grasp.csv", b"")
 
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         submit(user, lab, trials=[TrialUpload(file=empty)])
 
     assert rejected.value.for_field("trials.0") == ["grasp.csv is empty."]
@@ -157,7 +157,7 @@ def test_a_reference_missing_a_marker_is_reported_on_that_reference(
     files = write_sim(tmp_path / "full", seed=3, duration_s=2.0)
     files = dataclasses.replace(files, ref2=tmp_path / "ref2.csv")
 
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         submit(user, lab, files=files)
 
     messages = rejected.value.for_field("ref2")
@@ -173,7 +173,7 @@ def test_a_task_at_another_frame_rate_is_reported_on_that_task(
     ref1, ref2, _ = sim_files.uploads()
     task = SimpleUploadedFile("fast.csv", fast.task.read_bytes())
 
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         submit(user, lab, trials=[TrialUpload(file=task)])
 
     (message,) = rejected.value.for_field("trials.0")
@@ -189,7 +189,7 @@ def test_a_file_in_units_other_than_mm_or_m_is_reported_on_that_file(
     inches = SimpleUploadedFile("ref1_inches.csv", "".join(lines).encode())
     _, ref2, task = sim_files.uploads()
 
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         studies.submit_session(
             user=user,
             lab=lab,
@@ -206,7 +206,7 @@ def test_a_file_in_units_other_than_mm_or_m_is_reported_on_that_file(
 
 
 def test_every_bad_file_is_reported_at_once(user, lab, sim_files, sent):
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         studies.submit_session(
             user=user,
             lab=lab,
@@ -222,7 +222,7 @@ def test_every_bad_file_is_reported_at_once(user, lab, sim_files, sent):
 
 def test_a_session_needs_at_least_one_task(user, lab, sim_files, sent):
     ref1, ref2, _ = sim_files.uploads()
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         studies.submit_session(
             user=user,
             lab=lab,
@@ -237,7 +237,7 @@ def test_a_session_needs_at_least_one_task(user, lab, sim_files, sent):
 
 def test_a_grasp_type_outside_the_feix_taxonomy_is_refused(user, lab, submit, sim_files, sent):
     _, _, task = sim_files.uploads()
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         submit(user, lab, trials=[TrialUpload(file=task, grasp_type=34)])
     assert "Feix" in rejected.value.for_field("trials.0")[0]
 
@@ -246,7 +246,7 @@ def test_a_subject_code_is_unique_within_a_lab_but_not_across_labs(
     user, lab, make_lab, submit, sent
 ):
     submit(user, lab, code="S01")
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         submit(user, lab, code="S01")
     assert "already exists" in rejected.value.for_field("subject")[0]
 
@@ -352,7 +352,7 @@ def test_a_replacement_with_problems_changes_nothing(user, lab, submit, sent):
     _finish(session.runs.get())
     before = session.ref1_id
 
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         studies.replace_file(
             user=user, session=session, target="ref1", upload=SimpleUploadedFile("r.csv", b"x")
         )

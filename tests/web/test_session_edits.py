@@ -11,7 +11,7 @@ from ujiweb.labs import services as labs
 from ujiweb.labs.models import Role
 from ujiweb.processing.tasks import process_run
 from ujiweb.studies import services as studies
-from ujiweb.studies.services import UploadRejected
+from ujiweb.studies.services import Refused
 
 pytestmark = pytest.mark.django_db
 
@@ -47,7 +47,7 @@ def test_changing_a_trials_event_frame_updates_its_summaries(user, lab, submit, 
 
 def test_trial_labels_are_checked_like_the_upload_forms(user, lab, submit, sent):
     trial = submit(user, lab).trials.get()
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         studies.update_trial(user=user, trial=trial, grasp_type=40, repetition=0, label=" ")
     messages = " ".join(rejected.value.for_field("trials.0"))
     assert "not in the Feix taxonomy" in messages

@@ -13,7 +13,7 @@ from ujiweb.processing.services import RunInProgress
 from ujiweb.processing.tasks import process_run
 from ujiweb.studies import services as studies
 from ujiweb.studies.models import StoredFile
-from ujiweb.studies.services import TrialUpload, UploadRejected
+from ujiweb.studies.services import Refused, TrialUpload
 
 pytestmark = pytest.mark.django_db
 
@@ -51,7 +51,7 @@ def test_a_task_that_does_not_fit_the_session_is_refused_and_nothing_changes(
     write_vicon_csv(tmp_path / "no_ft3.csv", task)
     bad = SimpleUploadedFile("no_ft3.csv", (tmp_path / "no_ft3.csv").read_bytes())
     files_before = StoredFile.objects.count()
-    with pytest.raises(UploadRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         studies.add_trial(user=user, session=session, upload=TrialUpload(file=bad))
     assert "FT3" in " ".join(rejected.value.for_field("trials.1"))
     assert session.trials.count() == 1

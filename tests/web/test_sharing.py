@@ -13,10 +13,10 @@ from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.audit.models import AuditAction, AuditEvent
 from ujiweb.labs.models import Consortium, Role
-from ujiweb.processing import selectors as processing
+from ujiweb.problems import Refused
+from ujiweb.processing.models import AngleSummary
 from ujiweb.processing.tasks import process_run
 from ujiweb.sharing import services as sharing
-from ujiweb.sharing.services import SharingRejected
 from ujiweb.studies import selectors as studies
 from ujiweb.studies.models import Release, Session, Visibility
 
@@ -122,10 +122,11 @@ def test_sharing_grants_reading_only(world):
 def test_lists_hold_shared_sessions_once_and_their_subjects(world):
     share(world, Visibility.LABS, shared_with=[world["lab_b"], world["lab_c"]])
     b = world["b_user"]
-    assert list(studies.sessions_for(b)) == [world["session"]]
-    assert [s.code for s in studies.subjects_for(b)] == ["A01"]
-    assert processing.summaries_for(b, angle="mcp2_flexion").count() == 1
-    assert list(studies.sessions_for(world["loner"])) == []
+    assert list(studies.readable_sessions(b)) == [world["session"]]
+    assert [s.code for s in studies.readable_subjects(b)] == ["A01"]
+    summaries = AngleSummary.objects.filter(angle="mcp2_flexion")
+    assert policy.scope(b, Action.VIEW, summaries).count() == 1
+    assert list(studies.readable_sessions(world["loner"])) == []
 
 
 def test_only_a_manager_of_the_owning_lab_changes_the_visibility(world):
@@ -160,7 +161,7 @@ def test_a_visibility_that_cannot_work_is_refused_with_the_reason(
     days = kwargs.pop("embargo", None)
     if days is not None:
         kwargs["embargo_until"] = timezone.localdate() + dt.timedelta(days=days)
-    with pytest.raises(SharingRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         share(world, visibility, **kwargs)
     assert any(p.field == field and words in p.message for p in rejected.value.problems), (
         rejected.value.problems
@@ -171,7 +172,7 @@ def test_a_visibility_that_cannot_work_is_refused_with_the_reason(
 def test_a_consortium_the_lab_is_not_in_is_refused(world):
     other = Consortium.objects.create(name="Elsewhere", slug="elsewhere")
     other.labs.set([world["lab_c"]])
-    with pytest.raises(SharingRejected) as rejected:
+    with pytest.raises(Refused) as rejected:
         share(world, Visibility.CONSORTIUM, consortium=other)
     assert "not a member of the consortium Elsewhere" in str(rejected.value)
 

@@ -28,9 +28,8 @@ from rest_framework.renderers import JSONRenderer
 from rest_framework.response import Response
 from rest_framework.views import set_rollback
 
+from ujiweb.problems import Refused
 from ujiweb.processing.services import RunInProgress
-from ujiweb.sharing.services import SharingRejected
-from ujiweb.studies.services import UploadRejected
 
 log = logging.getLogger(__name__)
 
@@ -57,18 +56,15 @@ def exception_handler(exc, context):
         request.accepted_renderer = JSONRenderer()
         request.accepted_media_type = "application/json"
     headers: dict[str, str] = {}
-    if isinstance(exc, UploadRejected):
+    if isinstance(exc, Refused):
         problems = [problem(p.field, p.message, p.file_name) for p in exc.problems]
         n = len(problems)
         detail = (
             problems[0]["message"]
             if n == 1
-            else f"{n} problems were found; nothing was stored. Each is listed in problems."
+            else f"{n} problems were found; nothing was changed. Each is listed in problems."
         )
         code, data = status.HTTP_422_UNPROCESSABLE_ENTITY, body(detail, problems)
-    elif isinstance(exc, SharingRejected):
-        problems = [problem(p.field, p.message) for p in exc.problems]
-        code, data = status.HTTP_422_UNPROCESSABLE_ENTITY, body(problems[0]["message"], problems)
     elif isinstance(exc, RunInProgress):
         code, data = status.HTTP_409_CONFLICT, body(str(exc))
     elif isinstance(exc, RequestDataTooBig):

@@ -26,7 +26,7 @@ import json
 import numpy as np
 
 from kinematics.io.fastfmt import format_table, iter_table
-from ujiweb.processing.formats import AngleColumns
+from ujiweb.processing.formats import AngleData
 
 ANGLE_DECIMALS = 4
 TIME_DECIMALS = 6
@@ -70,7 +70,7 @@ def _flags(filled: np.ndarray) -> list[bytes]:
     return [row.tobytes()[:-1] for row in words]
 
 
-def angles_json(columns: AngleColumns, meta: dict) -> bytes:
+def angles_json(columns: AngleData, meta: dict) -> bytes:
     """The JSON text of ``columns``; ``meta`` (JSON-ready) comes first in the object."""
     n = columns.frames.shape[0]
     values = np.ascontiguousarray(columns.values.T)
@@ -97,7 +97,7 @@ def angles_json(columns: AngleColumns, meta: dict) -> bytes:
     return b"".join(parts)
 
 
-def angles_csv(columns: AngleColumns) -> bytes:
+def angles_csv(columns: AngleData) -> bytes:
     """The CSV text of ``columns`` (the library's angle table layout)."""
     header = ",".join(["frame", "time", *columns.names, *(f"{a}_filled" for a in columns.names)])
     rows = iter_table(

@@ -10,12 +10,12 @@ from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab, Membership
 
 
-def labs_for(user, action: Action = Action.VIEW) -> models.QuerySet[Lab]:
+def labs_allowing(user, action: Action = Action.VIEW) -> models.QuerySet[Lab]:
     """The labs where ``user`` may do ``action``, by name."""
     return policy.labs(user, action).order_by("name")
 
 
-def lab_for(user, public_id, action: Action = Action.VIEW) -> Lab:
+def lab_by_id(user, public_id, action: Action = Action.VIEW) -> Lab:
     """One lab by its public id; 404 unless the user belongs to it."""
     return policy.get_or_404(user, action, Lab.objects.all(), public_id=public_id)
 

@@ -31,7 +31,7 @@ import io
 import json
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import BinaryIO
 
 import numpy as np
@@ -44,10 +44,14 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True)
 class AngleData:
-    """One trial's angle table and markers as read back from the file.
+    """One trial's angle table (all angles or some), with or without its markers, as read
+    back from the file by :func:`read_angle_table`.
 
-    ``values`` is float32 (n_frames, n_angles); ``filled`` bool of the same shape;
-    ``markers`` float32 (n_frames, n_markers, 3); ``marker_filled`` bool (n_frames, n_markers).
+    ``values`` is float32 (n_frames, n_angles) in degrees, NaN where missing; ``filled`` bool
+    of the same shape; ``frames`` int32 (n_frames,); ``time`` float64 (n_frames,) seconds
+    from the first frame; ``markers`` float32 (n_frames, n_markers, 3) in millimetres and
+    ``marker_filled`` bool (n_frames, n_markers), with no markers (``n_markers`` 0) when they
+    were not asked for.
     """
 
     names: tuple[str, ...]
@@ -57,9 +61,9 @@ class AngleData:
     filled: np.ndarray
     rate_hz: float
     first_frame: int
-    marker_names: tuple[str, ...]
-    markers: np.ndarray
-    marker_filled: np.ndarray
+    marker_names: tuple[str, ...] = ()
+    markers: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3), dtype=np.float32))
+    marker_filled: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
 
     def column(self, name: str) -> np.ndarray:
         return self.values[:, self.names.index(name)]
@@ -96,60 +100,14 @@ def angle_table_bytes(task: TaskResult) -> bytes:
     return buf.getvalue()
 
 
-def read_angle_table(f: BinaryIO | bytes) -> AngleData:
-    """Read an ``.npz`` written by :func:`angle_table_bytes`."""
-    if isinstance(f, bytes | bytearray):
-        f = io.BytesIO(f)
-    with np.load(f, allow_pickle=False) as z:
-        version = int(z["format_version"])
-        if version != FORMAT_VERSION:
-            raise ValueError(f"angle table format {version}; this code reads {FORMAT_VERSION}")
-        names = tuple(json.loads(str(z["names"])))
-        values = z["values"]
-        n, k = values.shape
-        filled = np.unpackbits(z["filled_bits"], count=n * k).astype(bool).reshape(n, k)
-        marker_names = tuple(json.loads(str(z["marker_names"])))
-        markers = z["markers"]
-        m = markers.shape[1]
-        marker_filled = (
-            np.unpackbits(z["marker_filled_bits"], count=n * m).astype(bool).reshape(n, m)
-        )
-        return AngleData(
-            names=names,
-            frames=z["frames"],
-            time=z["time"],
-            values=values,
-            filled=filled,
-            rate_hz=float(z["rate_hz"]),
-            first_frame=int(z["first_frame"]),
-            marker_names=marker_names,
-            markers=markers,
-            marker_filled=marker_filled,
-        )
+def read_angle_table(
+    f: BinaryIO | bytes, names: list[str] | None = None, *, markers: bool = True
+) -> AngleData:
+    """Read an ``.npz`` written by :func:`angle_table_bytes`.
 
-
-@dataclass(frozen=True)
-class AngleColumns:
-    """Chosen angles of one trial, without the markers: what an export needs.
-
-    ``values`` float32 (n_frames, k) in degrees, NaN where missing; ``filled`` bool (n_frames, k);
-    ``frames`` int32 (n_frames,); ``time`` float64 (n_frames,) seconds from the first frame.
-    """
-
-    names: tuple[str, ...]
-    frames: np.ndarray
-    time: np.ndarray
-    values: np.ndarray
-    filled: np.ndarray
-    rate_hz: float
-    first_frame: int
-
-
-def read_angle_columns(f: BinaryIO | bytes, names: list[str] | None = None) -> AngleColumns:
-    """The angles ``names`` (all when None, file order otherwise kept as asked) of an ``.npz``
-    written by :func:`angle_table_bytes`, reading none of its marker arrays.
-
-    Raises KeyError naming the first unknown angle.
+    ``names`` chooses angles, in the order given (every angle, in file order, when None);
+    ``markers=False`` leaves the marker arrays unread (an export needs none). Raises
+    KeyError naming the first angle the file does not have.
     """
     if isinstance(f, bytes | bytearray):
         f = io.BytesIO(f)
@@ -161,9 +119,8 @@ def read_angle_columns(f: BinaryIO | bytes, names: list[str] | None = None) -> A
         values = z["values"]
         n, k = values.shape
         filled = np.unpackbits(z["filled_bits"], count=n * k).astype(bool).reshape(n, k)
-        if names is None:
-            chosen = stored
-        else:
+        chosen = stored
+        if names is not None:
             position = {name: i for i, name in enumerate(stored)}
             unknown = [name for name in names if name not in position]
             if unknown:
@@ -171,7 +128,18 @@ def read_angle_columns(f: BinaryIO | bytes, names: list[str] | None = None) -> A
             chosen = tuple(names)
             idx = [position[name] for name in chosen]
             values, filled = values[:, idx], filled[:, idx]
-        return AngleColumns(
+        extra = {}
+        if markers:
+            points = z["markers"]
+            m = points.shape[1]
+            extra = {
+                "marker_names": tuple(json.loads(str(z["marker_names"]))),
+                "markers": points,
+                "marker_filled": (
+                    np.unpackbits(z["marker_filled_bits"], count=n * m).astype(bool).reshape(n, m)
+                ),
+            }
+        return AngleData(
             names=chosen,
             frames=z["frames"],
             time=z["time"],
@@ -179,6 +147,7 @@ def read_angle_columns(f: BinaryIO | bytes, names: list[str] | None = None) -> A
             filled=filled,
             rate_hz=float(z["rate_hz"]),
             first_frame=int(z["first_frame"]),
+            **extra,
         )
 
 

@@ -236,7 +236,7 @@ def _trial_output(
         angles_csv=store.put_if(f"{task.name}_angles.csv", folder, FileKind.ANGLES_CSV),
         mot=store.put_if(f"{task.name}.mot", folder, FileKind.MOT),
         trc=store.put_if(f"{task.name}.trc", folder, FileKind.TRC),
-        qc=_json_ready(task.qc),
+        qc=task.qc,  # plain JSON as the library builds it
         summaries=formats.summaries(
             table.names, table.frames, table.values, table.filled, trial.event_frame
         ),
@@ -265,23 +265,6 @@ def _fetch_checked(stored: StoredFile | None, item: dict, directory: Path, k: in
             f"({item['sha256'][:12]}…, found {sha[:12]}…); upload the file again."
         )
     return path
-
-
-def _json_ready(value):
-    """QC dicts hold numpy scalars and arrays; the database wants plain JSON."""
-    import numpy as np
-
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_ready(value.tolist())
-    if isinstance(value, np.generic):
-        return _json_ready(value.item())
-    if isinstance(value, float) and value != value:  # NaN is not JSON
-        return None
-    return value
 
 
 def worker_name() -> str:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-import numpy as np
 from django.db import models
 
 from ujiweb.access import policy
@@ -20,13 +19,13 @@ from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, Tri
 from ujiweb.studies.models import Session, Trial
 
 
-def runs_of(user, session: Session) -> models.QuerySet[ProcessingRun]:
+def runs_of_session(user, session: Session) -> models.QuerySet[ProcessingRun]:
     """Every run of ``session``, newest first."""
     policy.require(user, Action.VIEW, session)
     return session.runs.order_by("-created_at")
 
 
-def run_for(user, public_id, action: Action = Action.VIEW) -> ProcessingRun:
+def run_by_id(user, public_id, action: Action = Action.VIEW) -> ProcessingRun:
     return policy.get_or_404(
         user,
         action,
@@ -35,7 +34,7 @@ def run_for(user, public_id, action: Action = Action.VIEW) -> ProcessingRun:
     )
 
 
-def runs_for(user) -> models.QuerySet[ProcessingRun]:
+def readable_runs(user) -> models.QuerySet[ProcessingRun]:
     """Every run the user reads, newest first, with its session and result files loaded."""
     return policy.scope(
         user,
@@ -44,21 +43,9 @@ def runs_for(user) -> models.QuerySet[ProcessingRun]:
     ).order_by("-created_at")
 
 
-def latest_run(user, session: Session) -> ProcessingRun | None:
+def newest_run_of_session(user, session: Session) -> ProcessingRun | None:
     """The newest run of ``session`` whatever its status."""
-    return runs_of(user, session).first()
-
-
-def with_latest_run(sessions: models.QuerySet[Session]) -> models.QuerySet[Session]:
-    """``sessions`` (already scoped by a selector) annotated with their newest run's
-    ``run_id``, ``run_status``, ``run_progress`` and ``run_stage``, in one query."""
-    newest = ProcessingRun.objects.filter(session=models.OuterRef("pk")).order_by("-created_at")
-    return sessions.annotate(
-        run_id=models.Subquery(newest.values("public_id")[:1]),
-        run_status=models.Subquery(newest.values("status")[:1]),
-        run_progress=models.Subquery(newest.values("progress")[:1]),
-        run_stage=models.Subquery(newest.values("stage")[:1]),
-    )
+    return runs_of_session(user, session).first()
 
 
 def with_results(trials: models.QuerySet[Trial], processed: bool = True) -> models.QuerySet[Trial]:
@@ -100,7 +87,12 @@ def attach_latest_results(trials: list[Trial]) -> list[Trial]:
 
 def attach_latest_runs(sessions: list[Session]) -> list[Session]:
     """Set ``latest_run`` on each of ``sessions`` (already read through a selector): the
-    newest run as ``{"id", "status", "progress", "stage"}``, or None (one query)."""
+    newest run as ``{"id", "status", "progress", "stage"}``, or None (one query).
+
+    The one way to show the newest run of many sessions (the dashboard, the API lists),
+    called on the page of rows shown: correlated subqueries in the list query itself would
+    be evaluated for every row a deep page skips.
+    """
     rows = (
         ProcessingRun.objects.filter(session__in=[s.pk for s in sessions])
         .order_by("session_id", "-created_at")
@@ -127,9 +119,9 @@ def run_report(user, run: ProcessingRun) -> dict | None:
         return json.load(f)
 
 
-def latest_succeeded_run(user, session: Session) -> ProcessingRun | None:
+def newest_succeeded_run_of_session(user, session: Session) -> ProcessingRun | None:
     """The newest run with results (what the session page shows while a re-run is queued)."""
-    return runs_of(user, session).filter(status=RunStatus.SUCCEEDED).first()
+    return runs_of_session(user, session).filter(status=RunStatus.SUCCEEDED).first()
 
 
 @dataclass(frozen=True)
@@ -149,7 +141,7 @@ class RunProgress:
 
 
 def run_progress(user, public_id) -> RunProgress:
-    run = run_for(user, public_id)
+    run = run_by_id(user, public_id)
     return RunProgress(
         id=str(run.public_id),
         status=run.status,
@@ -161,7 +153,7 @@ def run_progress(user, public_id) -> RunProgress:
     )
 
 
-def trial_results_of(user, run: ProcessingRun) -> models.QuerySet[TrialResult]:
+def results_of_run(user, run: ProcessingRun) -> models.QuerySet[TrialResult]:
     """The results of ``run`` in trial order, with their trial and files loaded."""
     policy.require(user, Action.VIEW, run)
     return run.trial_results.select_related("trial", "angles", "angles_csv", "mot", "trc").order_by(
@@ -169,7 +161,7 @@ def trial_results_of(user, run: ProcessingRun) -> models.QuerySet[TrialResult]:
     )
 
 
-def trial_result_for(user, public_id) -> TrialResult:
+def result_by_id(user, public_id) -> TrialResult:
     return policy.get_or_404(
         user,
         Action.VIEW,
@@ -180,7 +172,7 @@ def trial_result_for(user, public_id) -> TrialResult:
     )
 
 
-def latest_result_of_trial(user, trial: Trial) -> TrialResult | None:
+def newest_result_of_trial(user, trial: Trial) -> TrialResult | None:
     """The trial's result from the newest succeeded run that has one."""
     policy.require(user, Action.VIEW, trial)
     return (
@@ -191,11 +183,11 @@ def latest_result_of_trial(user, trial: Trial) -> TrialResult | None:
     )
 
 
-def result_of_trial(user, trial: Trial, run_id=None) -> TrialResult | None:
+def result_of_trial_in_run(user, trial: Trial, run_id=None) -> TrialResult | None:
     """The trial's result in the run ``run_id`` (404 when that run has none), or, without a
     run, its newest succeeded one (None when the trial was never processed)."""
     if run_id is None:
-        return latest_result_of_trial(user, trial)
+        return newest_result_of_trial(user, trial)
     policy.require(user, Action.VIEW, trial)
     return policy.get_or_404(
         user,
@@ -211,44 +203,6 @@ def summaries_of(user, result: TrialResult) -> models.QuerySet[AngleSummary]:
     return result.summaries.order_by("id")
 
 
-def summaries_for(
-    user,
-    *,
-    lab: Lab | None = None,
-    angle: str | None = None,
-    grasp_type: int | None = None,
-    latest_only: bool = True,
-) -> models.QuerySet[AngleSummary]:
-    """Summaries across trials of the user's labs, for queries and pooled analyses.
-
-    With ``latest_only`` only results of each session's newest succeeded run count.
-    """
-    qs = policy.scope(
-        user,
-        Action.VIEW,
-        AngleSummary.objects.select_related(
-            "trial_result__trial__session__subject", "trial_result__run"
-        ),
-    ).filter(trial_result__run__status=RunStatus.SUCCEEDED)
-    if lab is not None:
-        qs = qs.filter(trial_result__run__session__subject__lab=lab)
-    if angle is not None:
-        qs = qs.filter(angle=angle)
-    if grasp_type is not None:
-        qs = qs.filter(trial_result__trial__grasp_type=grasp_type)
-    if latest_only:
-        newest = (
-            ProcessingRun.objects.filter(
-                session=models.OuterRef("trial_result__run__session"),
-                status=RunStatus.SUCCEEDED,
-            )
-            .order_by("-created_at")
-            .values("pk")[:1]
-        )
-        qs = qs.filter(trial_result__run=models.Subquery(newest))
-    return qs
-
-
 def angle_data(user, result: TrialResult) -> formats.AngleData:
     """The angle table and markers of one trial result (one storage read)."""
     policy.require(user, Action.VIEW, result)
@@ -256,31 +210,14 @@ def angle_data(user, result: TrialResult) -> formats.AngleData:
         return formats.read_angle_table(f.read())
 
 
-def angle_values(
-    user, result: TrialResult, names: list[str] | None = None
-) -> tuple[list[str], np.ndarray, bytes]:
-    """``(names, frames, payload)``: the chosen angles as float32 little-endian bytes.
-
-    The payload is angle-major: ``len(names)`` blocks of ``n_frames`` values, NaN where
-    missing. Unknown names are dropped; ``names=None`` keeps every angle.
-    """
-    data = angle_data(user, result)
-    keep = list(data.names) if names is None else [n for n in names if n in data.names]
-    idx = [data.names.index(n) for n in keep]
-    payload = np.ascontiguousarray(data.values[:, idx].T, dtype="<f4").tobytes()
-    return keep, data.frames, payload
-
-
-def angle_columns(
-    user, result: TrialResult, names: list[str] | None = None
-) -> formats.AngleColumns:
+def angle_columns(user, result: TrialResult, names: list[str] | None = None) -> formats.AngleData:
     """The angles ``names`` (every angle when None) of one trial result, without its markers.
 
     Raises KeyError naming the first angle the result does not have.
     """
     policy.require(user, Action.VIEW, result)
     with result.angles.file.open("rb") as f:
-        return formats.read_angle_columns(f.read(), names)
+        return formats.read_angle_table(f.read(), names, markers=False)
 
 
 def outdated_sessions(version: str, *, lab: Lab | None = None) -> models.QuerySet[Session]:

@@ -153,7 +153,7 @@ def update_event_values(trial: Trial) -> None:
     """Recompute ``value_at_event`` of every summary of ``trial`` for its event frame."""
     for result in trial.results.select_related("angles"):
         with result.angles.file.open("rb") as f:
-            table = formats.read_angle_table(f)
+            table = formats.read_angle_table(f, markers=False)
         values = formats.values_at_frame(table, trial.event_frame)
         rows = list(result.summaries.all())
         for row in rows:

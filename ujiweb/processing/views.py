@@ -7,47 +7,32 @@ download is written to the audit log of the lab that owns the data.
 from __future__ import annotations
 
 from django.contrib.auth.decorators import login_required
-from django.http import FileResponse, Http404
+from django.http import Http404
 from django.views.decorators.http import require_GET
 
-from ujiweb.audit import services as audit
-from ujiweb.processing import bundle, selectors
+from ujiweb.processing import downloads, selectors
 from ujiweb.studies import selectors as studies
 
 
 @require_GET
 @login_required
 def download_file(request, file_id):
-    stored = studies.file_for(request.user, file_id)
-    audit.file_downloaded(request.user, stored, via="web")
-    return FileResponse(
-        stored.file.open("rb"),
-        as_attachment=True,
-        filename=stored.original_name,
-        content_type=stored.content_type,
-    )
+    stored = studies.file_by_id(request.user, file_id)
+    return downloads.file_download(request.user, stored, via="web")
 
 
 @require_GET
 @login_required
 def download_run_bundle(request, run_id):
-    run = selectors.run_for(request.user, run_id)
-    return _bundle_response(request.user, run)
+    run = selectors.run_by_id(request.user, run_id)
+    return downloads.bundle_download(request.user, run, via="web")
 
 
 @require_GET
 @login_required
 def download_session_bundle(request, session_id):
-    session = studies.session_for(request.user, session_id)
-    run = selectors.latest_succeeded_run(request.user, session)
+    session = studies.session_by_id(request.user, session_id)
+    run = selectors.newest_succeeded_run_of_session(request.user, session)
     if run is None:
         raise Http404("This session has no results yet.")
-    return _bundle_response(request.user, run)
-
-
-def _bundle_response(user, run):
-    archive, filename = bundle.build(user, run)
-    audit.bundle_downloaded(user, run, via="web")
-    return FileResponse(
-        archive, as_attachment=True, filename=filename, content_type="application/zip"
-    )
+    return downloads.bundle_download(request.user, run, via="web")

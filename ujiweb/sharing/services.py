@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import datetime as dt
 from collections.abc import Iterable
-from dataclasses import dataclass
 
 from django.db import transaction
 from django.utils import timezone
@@ -14,24 +13,8 @@ from ujiweb.access.policy import Action
 from ujiweb.audit import services as audit
 from ujiweb.audit.models import AuditAction
 from ujiweb.labs.models import Consortium, Lab
+from ujiweb.problems import Problem, Refused
 from ujiweb.studies.models import Release, Visibility
-
-
-@dataclass(frozen=True)
-class SharingProblem:
-    """``field`` is ``visibility``, ``shared_with``, ``consortium``, ``embargo_until`` or
-    ``release_to``."""
-
-    field: str
-    message: str
-
-
-class SharingRejected(Exception):
-    """The visibility cannot be set as asked; nothing changed."""
-
-    def __init__(self, problems: list[SharingProblem]):
-        self.problems = problems
-        super().__init__("; ".join(p.message for p in problems))
 
 
 def sharing_state(session) -> dict:
@@ -60,14 +43,14 @@ def set_visibility(
 
     ``shared_with`` counts for ``visibility="labs"`` only, ``consortium`` for the consortium
     visibility or release. An embargo (a date and ``release_to``) is for private and
-    lab-shared sessions. Raises SharingRejected with one problem per wrong field.
+    lab-shared sessions. Raises Refused with one problem per wrong field.
     """
     policy.require(user, Action.SHARE, session)
     lab = session.subject.lab
     labs = [other for other in shared_with if other.pk != lab.pk]
     problems = _problems(lab, visibility, labs, consortium, embargo_until, release_to)
     if problems:
-        raise SharingRejected(problems)
+        raise Refused(problems)
     uses_consortium = Visibility.CONSORTIUM in (visibility, release_to)
     with transaction.atomic():
         before = sharing_state(session)
@@ -99,11 +82,11 @@ def _problems(
     consortium: Consortium | None,
     embargo_until: dt.date | None,
     release_to: str,
-) -> list[SharingProblem]:
-    out: list[SharingProblem] = []
+) -> list[Problem]:
+    out: list[Problem] = []
 
     def p(field: str, message: str) -> None:
-        out.append(SharingProblem(field, message))
+        out.append(Problem(field, "", message))
 
     if visibility not in Visibility.values:
         choices = ", ".join(Visibility.values)

@@ -15,7 +15,7 @@ from ujiweb.labs.models import Lab
 from ujiweb.studies.models import Session, StoredFile, Subject, Trial
 
 
-def subjects_for(user, *, lab: Lab | None = None) -> models.QuerySet[Subject]:
+def readable_subjects(user, *, lab: Lab | None = None) -> models.QuerySet[Subject]:
     """Subjects the user reads (of ``lab`` only, when given), by lab and code.
 
     Besides their own labs' subjects, those with a session shared with the user.
@@ -29,13 +29,13 @@ def subjects_for(user, *, lab: Lab | None = None) -> models.QuerySet[Subject]:
     return qs.annotate(n_sessions=n_sessions).order_by("lab__name", "code")
 
 
-def subject_for(user, public_id, action: Action = Action.VIEW) -> Subject:
+def subject_by_id(user, public_id, action: Action = Action.VIEW) -> Subject:
     return policy.get_or_404(
         user, action, Subject.objects.select_related("lab"), public_id=public_id
     )
 
 
-def sessions_for(
+def readable_sessions(
     user, *, lab: Lab | None = None, subject: Subject | None = None
 ) -> models.QuerySet[Session]:
     """Sessions the user reads (their labs' and those shared with them), newest first, with
@@ -61,7 +61,7 @@ def holding_files(sessions: models.QuerySet[Session], checksums) -> models.Query
     return sessions
 
 
-def session_for(user, public_id, action: Action = Action.VIEW) -> Session:
+def session_by_id(user, public_id, action: Action = Action.VIEW) -> Session:
     """One session with its subject, lab, Ref1 and Ref2 loaded."""
     return policy.get_or_404(
         user,
@@ -71,20 +71,20 @@ def session_for(user, public_id, action: Action = Action.VIEW) -> Session:
     )
 
 
-def trials_of(user, session: Session) -> models.QuerySet[Trial]:
+def trials_of_session(user, session: Session) -> models.QuerySet[Trial]:
     """The trials of ``session`` in upload order, with their files."""
     policy.require(user, Action.VIEW, session)
     return session.trials.select_related("file").order_by("position")
 
 
-def trials_for(user) -> models.QuerySet[Trial]:
+def readable_trials(user) -> models.QuerySet[Trial]:
     """Every trial the user reads, with its file, session, subject and lab loaded."""
     return policy.scope(
         user, Action.VIEW, Trial.objects.select_related("file", "session__subject__lab")
     )
 
 
-def trial_for(user, public_id, action: Action = Action.VIEW) -> Trial:
+def trial_by_id(user, public_id, action: Action = Action.VIEW) -> Trial:
     return policy.get_or_404(
         user,
         action,
@@ -93,6 +93,6 @@ def trial_for(user, public_id, action: Action = Action.VIEW) -> Trial:
     )
 
 
-def file_for(user, public_id) -> StoredFile:
+def file_by_id(user, public_id) -> StoredFile:
     """A stored file (upload or result) the user may download."""
     return policy.get_or_404(user, Action.VIEW, StoredFile.objects.all(), public_id=public_id)

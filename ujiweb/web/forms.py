@@ -13,7 +13,7 @@ from django.utils import timezone
 from kinematics.markers import builtin_profiles
 from kinematics.options import OPTIONS, Option, ProcessOptions
 from ujiweb.studies.models import FEIX_CHOICES, Handedness, Sex, Subject
-from ujiweb.studies.services import SubjectSpec, TrialUpload, UploadRejected
+from ujiweb.studies.services import Refused, SubjectSpec, TrialUpload
 
 NEW_SUBJECT = ""
 
@@ -154,7 +154,7 @@ TaskFormSet = forms.formset_factory(
 )
 
 
-def attach_problems(form: forms.Form, tasks: BaseTaskFormSet, error: UploadRejected) -> None:
+def attach_problems(form: forms.Form, tasks: BaseTaskFormSet, error: Refused) -> None:
     """Show each problem of the service next to the field or task row it concerns."""
     rows = tasks.kept_forms()
     for p in error.problems:

@@ -28,7 +28,7 @@ from ujiweb.web import encoding, skeleton
 @dataclass(frozen=True)
 class SubjectRow:
     subject: Subject
-    sessions: list[Session]  # with run_status, run_progress, run_stage, first_trial annotated
+    sessions: list[Session]  # with latest_run (attach_latest_runs) and first_trial
 
 
 @dataclass(frozen=True)
@@ -50,10 +50,10 @@ class LabOverview:
 
 def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
     """The user's labs (or ``lab``), each with its subjects and their sessions' run status."""
-    lab_list = [lab] if lab is not None else list(labs.labs_for(user))
-    contribute = {lb.pk for lb in labs.labs_for(user, Action.CONTRIBUTE)}
+    lab_list = [lab] if lab is not None else list(labs.labs_allowing(user))
+    contribute = {lb.pk for lb in labs.labs_allowing(user, Action.CONTRIBUTE)}
     sessions = (
-        processing.with_latest_run(studies.sessions_for(user, lab=lab))
+        studies.readable_sessions(user, lab=lab)
         .annotate(
             # Not in the selectors yet: the trial a "Curves" link opens, in the same query.
             first_trial=Subquery(
@@ -65,10 +65,10 @@ def dashboard(user, lab: Lab | None = None) -> list[LabOverview]:
         .order_by("subject__code", "-date", "-created_at")
     )
     by_subject: dict[int, list[Session]] = {}
-    for s in sessions:
+    for s in processing.attach_latest_runs(list(sessions)):
         by_subject.setdefault(s.subject_id, []).append(s)
     by_lab: dict[int, list[SubjectRow]] = {}
-    for subject in studies.subjects_for(user, lab=lab):
+    for subject in studies.readable_subjects(user, lab=lab):
         by_lab.setdefault(subject.lab_id, []).append(
             SubjectRow(subject, by_subject.get(subject.pk, []))
         )
@@ -91,8 +91,8 @@ def shared_with_me(user) -> list[Session]:
     """Sessions of other labs the user reads through sharing, newest first, with their
     newest run's status and first trial."""
     sessions = (
-        processing.with_latest_run(studies.sessions_for(user))
-        .exclude(subject__lab__in=labs.labs_for(user))
+        studies.readable_sessions(user)
+        .exclude(subject__lab__in=labs.labs_allowing(user))
         .annotate(
             first_trial=Subquery(
                 Trial.objects.filter(session=OuterRef("pk"))
@@ -102,13 +102,13 @@ def shared_with_me(user) -> list[Session]:
         )
         .order_by("-date", "-created_at")
     )
-    return list(sessions[:SHARED_ON_DASHBOARD])
+    return processing.attach_latest_runs(list(sessions[:SHARED_ON_DASHBOARD]))
 
 
 def upload_choices(user):
     """Labs the user may upload to, and their subjects (for the upload form)."""
-    lab_qs = labs.labs_for(user, Action.CONTRIBUTE)
-    subjects = studies.subjects_for(user).filter(lab__in=lab_qs)
+    lab_qs = labs.labs_allowing(user, Action.CONTRIBUTE)
+    subjects = studies.readable_subjects(user).filter(lab__in=lab_qs)
     return lab_qs, subjects
 
 
@@ -154,20 +154,20 @@ class SessionPage:
 
 
 def session_page(user, session: Session) -> SessionPage:
-    runs = list(processing.runs_of(user, session).select_related("report", "model_file"))
+    runs = list(processing.runs_of_session(user, session).select_related("report", "model_file"))
     run = runs[0] if runs else None
     shown = next((r for r in runs if r.status == RunStatus.SUCCEEDED), None)
     results: dict[int, TrialResult] = {}
     if shown is not None:
-        results = {r.trial_id: r for r in processing.trial_results_of(user, shown)}
-    trials = [TrialRow(t, results.get(t.pk)) for t in studies.trials_of(user, session)]
+        results = {r.trial_id: r for r in processing.results_of_run(user, shown)}
+    trials = [TrialRow(t, results.get(t.pk)) for t in studies.trials_of_session(user, session)]
     return SessionPage(
         session=session,
         trials=trials,
         run=run,
         shown_run=shown,
         report=processing.run_report(user, shown) if shown is not None else None,
-        can_contribute=session.subject.lab in labs.labs_for(user, Action.CONTRIBUTE),
+        can_contribute=session.subject.lab in labs.labs_allowing(user, Action.CONTRIBUTE),
         earlier_runs=runs[1:],
         role=labs.role_in(user, session.subject.lab),
         sharing=sharing.describe(session),
@@ -176,7 +176,7 @@ def session_page(user, session: Session) -> SessionPage:
 
 def session_progress(user, session: Session) -> dict:
     """The newest run's progress, JSON-ready; ``status: "none"`` when it was never run."""
-    run = processing.latest_run(user, session)
+    run = processing.newest_run_of_session(user, session)
     if run is None:
         return {"status": "none", "progress": 0.0, "stage": "", "error": "", "finished": True}
     return processing.run_progress(user, run.public_id).as_dict()
@@ -203,13 +203,13 @@ def _same_task(t: Trial, other: Trial) -> bool:
 
 
 def trial_page(user, trial: Trial) -> TrialPage:
-    result = processing.latest_result_of_trial(user, trial)
+    result = processing.newest_result_of_trial(user, trial)
     summaries = list(processing.summaries_of(user, result)) if result is not None else []
     repetitions: list[TrialRow] = []
-    for t in studies.trials_of(user, trial.session):
+    for t in studies.trials_of_session(user, trial.session):
         if not _same_task(trial, t):
             continue
-        t_result = result if t.pk == trial.pk else processing.latest_result_of_trial(user, t)
+        t_result = result if t.pk == trial.pk else processing.newest_result_of_trial(user, t)
         if t_result is not None:
             repetitions.append(TrialRow(t, t_result))
     repetitions.sort(key=lambda row: (row.trial.repetition, row.trial.position))

@@ -55,7 +55,7 @@ def test_an_unexpected_error_is_a_plain_json_500_without_traceback(api, monkeypa
     def broken(user):
         raise RuntimeError("database on fire")
 
-    monkeypatch.setattr(labs.selectors, "labs_for", broken)
+    monkeypatch.setattr(labs.selectors, "labs_allowing", broken)
     response = api.get("/api/v1/labs/")
     assert response.status_code == 500
     assert "went wrong on our side" in response.json()["detail"]

@@ -8,8 +8,8 @@ from rest_framework.negotiation import BaseContentNegotiation
 from rest_framework.renderers import BaseRenderer, JSONRenderer
 
 from ujiweb.api.params import Params
-from ujiweb.audit import services as audit
 from ujiweb.labs import selectors as labs
+from ujiweb.processing import downloads
 
 #: Route ids: a UUID, or anything else that the selectors will report as missing (404).
 ID = "id"
@@ -82,10 +82,9 @@ DOWNLOAD = {
 
 def file_response(request, stored, *, content_type: str | None = None) -> FileResponse:
     """The bytes of a stored file as an attachment, recorded in the audit log."""
-    audit.file_downloaded(request.user, stored, via="api")
-    return FileResponse(
-        stored.file.open("rb"),
-        as_attachment=True,
-        filename=stored.original_name,
-        content_type=content_type or stored.content_type,
-    )
+    return downloads.file_download(request.user, stored, via="api", content_type=content_type)
+
+
+def bundle_response(request, run) -> FileResponse:
+    """A run's zip bundle as an attachment, recorded in the audit log."""
+    return downloads.bundle_download(request.user, run, via="api")

@@ -35,13 +35,13 @@ class LabViewSet(ApiViewSet):
     serializer_class = LabSerializer
 
     def get_queryset(self):
-        return selectors.labs_for(self.request.user)
+        return selectors.labs_allowing(self.request.user)
 
     def list(self, request):
         return self.page(self.get_queryset(), LabSerializer)
 
     def retrieve(self, request, id):
-        lab = selectors.lab_for(request.user, id)
+        lab = selectors.lab_by_id(request.user, id)
         return Response(LabSerializer(lab, context=self.get_serializer_context()).data)
 
     def create(self, request):
@@ -54,7 +54,7 @@ class LabViewSet(ApiViewSet):
         return Response(body, status=status.HTTP_201_CREATED)
 
     def partial_update(self, request, id):
-        lab = selectors.lab_for(request.user, id)
+        lab = selectors.lab_by_id(request.user, id)
         data = _valid(inputs.LabUpdate, request.data)
         try:
             services.rename_lab(user=request.user, lab=lab, name=data["name"])
@@ -73,5 +73,8 @@ class MeView(APIView):
     @extend_schema(summary="Who the token or login is, and their labs", responses=MeSerializer)
     def get(self, request):
         roles = selectors.roles_of(request.user)
-        data = {"username": request.user.get_username(), "labs": selectors.labs_for(request.user)}
+        data = {
+            "username": request.user.get_username(),
+            "labs": selectors.labs_allowing(request.user),
+        }
         return Response(MeSerializer(data, context={"request": request, "roles": roles}).data)

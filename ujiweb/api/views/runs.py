@@ -9,8 +9,8 @@ from rest_framework.decorators import action
 from rest_framework.response import Response
 
 from ujiweb.api.serializers import RunDetailSerializer, RunSerializer
-from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, file_response
-from ujiweb.api.views.sessions import OSIM, ZIP, bundle_response
+from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, bundle_response, file_response
+from ujiweb.api.views.sessions import OSIM, ZIP
 from ujiweb.processing import selectors
 from ujiweb.processing.models import RunStatus
 from ujiweb.studies import selectors as studies
@@ -36,7 +36,7 @@ class RunViewSet(ApiViewSet):
     http_method_names = ["get", "head", "options"]
 
     def get_queryset(self):
-        return selectors.runs_for(self.request.user)
+        return selectors.readable_runs(self.request.user)
 
     def list(self, request):
         p = self.params()
@@ -48,21 +48,21 @@ class RunViewSet(ApiViewSet):
         return self.page(qs.order_by("-created_at", "pk"), RunSerializer)
 
     def retrieve(self, request, id):
-        run = selectors.run_for(request.user, id)
+        run = selectors.run_by_id(request.user, id)
         context = self.get_serializer_context() | {
-            "results": selectors.trial_results_of(request.user, run)
+            "results": selectors.results_of_run(request.user, run)
         }
         return Response(RunDetailSerializer(run, context=context).data)
 
     @extend_schema(summary="The zip bundle of a succeeded run", responses=ZIP)
     @action(detail=True, methods=["get"], **DOWNLOAD)
     def bundle(self, request, id):
-        return bundle_response(request, selectors.run_for(request.user, id))
+        return bundle_response(request, selectors.run_by_id(request.user, id))
 
     @extend_schema(summary="The OpenSim model (.osim) of a run", responses=OSIM)
     @action(detail=True, methods=["get"], **DOWNLOAD)
     def model(self, request, id):
-        run = selectors.run_for(request.user, id)
+        run = selectors.run_by_id(request.user, id)
         if run.model_file is None:
             raise Http404("This run has no OpenSim model (it failed, or is not finished).")
         return file_response(request, run.model_file)
@@ -73,7 +73,7 @@ class RunViewSet(ApiViewSet):
     )
     @action(detail=True, methods=["get"])
     def report(self, request, id):
-        report = selectors.run_report(request.user, selectors.run_for(request.user, id))
+        report = selectors.run_report(request.user, selectors.run_by_id(request.user, id))
         if report is None:
             raise Http404("This run has no QC report (it failed, or is not finished).")
         return Response(report)
@@ -95,4 +95,4 @@ class FileViewSet(ApiViewSet):
         responses={(200, "*/*"): OpenApiTypes.BINARY},
     )
     def retrieve(self, request, id):
-        return file_response(request, studies.file_for(request.user, id))
+        return file_response(request, studies.file_by_id(request.user, id))

@@ -3,7 +3,7 @@ reprocess, delete; the bundle and the OpenSim model of the newest succeeded run.
 
 from __future__ import annotations
 
-from django.http import FileResponse, Http404
+from django.http import Http404
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import status
@@ -20,12 +20,10 @@ from ujiweb.api.serializers import (
     SessionDetailSerializer,
     SessionSerializer,
 )
-from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, file_response
+from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, bundle_response, file_response
 from ujiweb.api.views.labs import _valid
 from ujiweb.api.views.subjects import deletion_body
-from ujiweb.audit import services as audit
 from ujiweb.labs import selectors as labs
-from ujiweb.processing import bundle
 from ujiweb.processing import selectors as processing
 from ujiweb.sharing import selectors as sharing_selectors
 from ujiweb.sharing import services as sharing
@@ -82,7 +80,7 @@ class SessionViewSet(ApiViewSet):
     serializer_class = SessionSerializer
 
     def get_queryset(self):
-        qs = selectors.sessions_for(self.request.user)
+        qs = selectors.readable_sessions(self.request.user)
         return qs.select_related("consortium").prefetch_related("shared_with")
 
     def _annotated(self, session):
@@ -108,7 +106,7 @@ class SessionViewSet(ApiViewSet):
         if (visibility := p.choice("visibility", Visibility.values)) is not None:
             qs = qs.filter(visibility=visibility)
         if (owned := p.boolean("owned")) is not None:
-            mine = labs.labs_for(request.user)
+            mine = labs.labs_allowing(request.user)
             qs = qs.filter(subject__lab__in=mine) if owned else qs.exclude(subject__lab__in=mine)
         if (checksums := p.sha256s("sha256")) is not None:
             qs = selectors.holding_files(qs, checksums)
@@ -120,20 +118,20 @@ class SessionViewSet(ApiViewSet):
 
     def _detail(self, session) -> dict:
         annotated = self._annotated(session)
-        trials = selectors.trials_of(self.request.user, session)
+        trials = selectors.trials_of_session(self.request.user, session)
         context = self.get_serializer_context() | {"trials": trials}
         return SessionDetailSerializer(annotated, context=context).data
 
     def retrieve(self, request, id):
-        return Response(self._detail(selectors.session_for(request.user, id)))
+        return Response(self._detail(selectors.session_by_id(request.user, id)))
 
     def create(self, request):
         parsed = inputs.SessionUpload(data=request.data)
         parsed.is_valid(raise_exception=True)
         d = parsed.validated_data
-        lab = labs.lab_for(request.user, d["lab"])
+        lab = labs.lab_by_id(request.user, d["lab"])
         subject = (
-            selectors.subject_for(request.user, d["subject"])
+            selectors.subject_by_id(request.user, d["subject"])
             if d.get("subject")
             else parsed.subject_spec()
         )
@@ -152,13 +150,13 @@ class SessionViewSet(ApiViewSet):
         return Response(self._detail(session), status=status.HTTP_201_CREATED)
 
     def partial_update(self, request, id):
-        session = selectors.session_for(request.user, id, Action.CONTRIBUTE)
+        session = selectors.session_by_id(request.user, id, Action.CONTRIBUTE)
         changes = _valid(inputs.SessionUpdate, request.data)
         services.update_session(user=request.user, session=session, **changes)
         return Response(self._detail(session))
 
     def destroy(self, request, id):
-        session = selectors.session_for(request.user, id, Action.DELETE)
+        session = selectors.session_by_id(request.user, id, Action.DELETE)
         plan = deletion.delete_session(user=request.user, session=session, via="api")
         return Response(deletion_body(plan))
 
@@ -168,7 +166,7 @@ class SessionViewSet(ApiViewSet):
     )
     @action(detail=True, methods=["get"], url_path="deletion")
     def deletion_plan(self, request, id):
-        session = selectors.session_for(request.user, id, Action.DELETE)
+        session = selectors.session_by_id(request.user, id, Action.DELETE)
         plan = deletion.plan_session(request.user, session)
         body = deletion_body(plan)
         body["detail"] = f"Deleting session {plan.label} would remove {plan.sentence()}."
@@ -181,7 +179,7 @@ class SessionViewSet(ApiViewSet):
     )
     @action(detail=True, methods=["post"])
     def visibility(self, request, id):
-        session = selectors.session_for(request.user, id, Action.SHARE)
+        session = selectors.session_by_id(request.user, id, Action.SHARE)
         d = _valid(inputs.VisibilityInput, request.data)
         shared, unknown = sharing_selectors.labs_by_id(d["shared_with"])
         if unknown:
@@ -213,19 +211,19 @@ class SessionViewSet(ApiViewSet):
     )
     @action(detail=True, methods=["post"])
     def reprocess(self, request, id):
-        session = selectors.session_for(request.user, id, Action.CONTRIBUTE)
+        session = selectors.session_by_id(request.user, id, Action.CONTRIBUTE)
         parsed = inputs.ReprocessInput(data=request.data)
         parsed.is_valid(raise_exception=True)
         options = parsed.options(session.process_options()) if parsed.validated_data else None
         run = services.reprocess_session(user=request.user, session=session, options=options)
-        run = processing.run_for(request.user, run.public_id)
+        run = processing.run_by_id(request.user, run.public_id)
         return Response(RunSerializer(run, context=self.get_serializer_context()).data, 202)
 
     @extend_schema(summary="The zip bundle of the newest succeeded run", responses=ZIP)
     @action(detail=True, methods=["get"], **DOWNLOAD)
     def bundle(self, request, id):
-        session = selectors.session_for(request.user, id)
-        run = processing.latest_succeeded_run(request.user, session)
+        session = selectors.session_by_id(request.user, id)
+        run = processing.newest_succeeded_run_of_session(request.user, session)
         if run is None:
             raise Http404("This session has no results yet: no run of it has succeeded.")
         return bundle_response(request, run)
@@ -233,16 +231,8 @@ class SessionViewSet(ApiViewSet):
     @extend_schema(summary="The OpenSim model of the newest succeeded run", responses=OSIM)
     @action(detail=True, methods=["get"], **DOWNLOAD)
     def model(self, request, id):
-        session = selectors.session_for(request.user, id)
-        run = processing.latest_succeeded_run(request.user, session)
+        session = selectors.session_by_id(request.user, id)
+        run = processing.newest_succeeded_run_of_session(request.user, session)
         if run is None or run.model_file is None:
             raise Http404("This session has no OpenSim model: no run of it has made one.")
         return file_response(request, run.model_file)
-
-
-def bundle_response(request, run) -> FileResponse:
-    archive, filename = bundle.build(request.user, run)
-    audit.bundle_downloaded(request.user, run, via="api")
-    return FileResponse(
-        archive, as_attachment=True, filename=filename, content_type="application/zip"
-    )

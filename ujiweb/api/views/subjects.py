@@ -58,7 +58,7 @@ class SubjectViewSet(ApiViewSet):
     serializer_class = SubjectSerializer
 
     def get_queryset(self):
-        return selectors.subjects_for(self.request.user)
+        return selectors.readable_subjects(self.request.user)
 
     def list(self, request):
         p = self.params()
@@ -74,7 +74,7 @@ class SubjectViewSet(ApiViewSet):
         return self.page(qs, SubjectSerializer)
 
     def _one(self, id, action=Action.VIEW):
-        selectors.subject_for(self.request.user, id, action)
+        selectors.subject_by_id(self.request.user, id, action)
         return self.get_queryset().get(public_id=id)  # with its session count
 
     def retrieve(self, request, id):
@@ -84,7 +84,7 @@ class SubjectViewSet(ApiViewSet):
     def create(self, request):
         parsed = inputs.SubjectInput(data=request.data)
         parsed.is_valid(raise_exception=True)
-        lab = labs.lab_for(request.user, parsed.validated_data["lab"])
+        lab = labs.lab_by_id(request.user, parsed.validated_data["lab"])
         subject = services.create_subject(user=request.user, lab=lab, spec=parsed.spec())
         body = SubjectSerializer(
             self._one(subject.public_id), context=self.get_serializer_context()
@@ -92,12 +92,12 @@ class SubjectViewSet(ApiViewSet):
         return Response(body.data, status=status.HTTP_201_CREATED)
 
     def partial_update(self, request, id):
-        subject = selectors.subject_for(request.user, id, Action.CONTRIBUTE)
+        subject = selectors.subject_by_id(request.user, id, Action.CONTRIBUTE)
         changes = _valid(inputs.SubjectUpdate, request.data)
         services.update_subject(user=request.user, subject=subject, **changes)
         return self.retrieve(request, id)
 
     def destroy(self, request, id):
-        subject = selectors.subject_for(request.user, id, Action.DELETE)
+        subject = selectors.subject_by_id(request.user, id, Action.DELETE)
         plan = deletion.delete_subject(user=request.user, subject=subject, via="api")
         return Response(deletion_body(plan))

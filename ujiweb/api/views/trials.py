@@ -77,7 +77,7 @@ class TrialViewSet(ApiViewSet):
     http_method_names = ["get", "post", "patch", "head", "options"]
 
     def get_queryset(self):
-        return selectors.trials_for(self.request.user)
+        return selectors.readable_trials(self.request.user)
 
     def list(self, request):
         p = self.params()
@@ -109,13 +109,13 @@ class TrialViewSet(ApiViewSet):
         return TrialSerializer(row, context=self.get_serializer_context()).data
 
     def retrieve(self, request, id):
-        return Response(self._one(selectors.trial_for(request.user, id)))
+        return Response(self._one(selectors.trial_by_id(request.user, id)))
 
     def create(self, request):
         parsed = inputs.TrialCreate(data=request.data)
         parsed.is_valid(raise_exception=True)
         d = parsed.validated_data
-        session = selectors.session_for(request.user, d["session"], Action.CONTRIBUTE)
+        session = selectors.session_by_id(request.user, d["session"], Action.CONTRIBUTE)
         trial, _ = services.add_trial(
             user=request.user,
             session=session,
@@ -125,14 +125,14 @@ class TrialViewSet(ApiViewSet):
         return Response(self._one(trial), status=status.HTTP_201_CREATED)
 
     def partial_update(self, request, id):
-        trial = selectors.trial_for(request.user, id, Action.CONTRIBUTE)
+        trial = selectors.trial_by_id(request.user, id, Action.CONTRIBUTE)
         changes = _valid(inputs.TrialUpdate, request.data)
         services.update_trial(user=request.user, trial=trial, **changes)
         return Response(self._one(trial))
 
     def _result(self, request, id) -> TrialResult:
-        trial = selectors.trial_for(request.user, id)
-        result = processing.result_of_trial(request.user, trial, self.params().uuid("run"))
+        trial = selectors.trial_by_id(request.user, id)
+        result = processing.result_of_trial_in_run(request.user, trial, self.params().uuid("run"))
         if result is None:
             raise Http404(
                 "This trial has no results yet: no run of its session has succeeded. Its "

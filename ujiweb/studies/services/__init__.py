@@ -6,12 +6,12 @@
 - :mod:`.session_files`: replacing a stored session's files and adding task files.
 - :mod:`.session_edits`: a stored session's date, protocol and notes, a trial's labels and
   event frame, and re-running the session (:func:`reprocess_session`).
-- :mod:`.problems`: :class:`UploadProblem` and :class:`UploadRejected`, raised by all of them.
 
-Import from this package; the modules are its layout.
+Each refuses with :class:`ujiweb.problems.Refused` (re-exported here). Import from this
+package; the modules are its layout.
 """
 
-from ujiweb.studies.services.problems import UploadProblem, UploadRejected
+from ujiweb.problems import Problem, Refused
 from ujiweb.studies.services.session_edits import (
     reprocess_session,
     set_event_frame,
@@ -40,8 +40,8 @@ __all__ = [
     "MAX_NAME_LENGTH",
     "SubjectSpec",
     "TrialUpload",
-    "UploadProblem",
-    "UploadRejected",
+    "Problem",
+    "Refused",
     "add_trial",
     "check_uploads",
     "create_subject",

@@ -14,10 +14,10 @@ from django.db import transaction
 from kinematics.options import ProcessOptions
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
+from ujiweb.problems import Problem, Refused
 from ujiweb.processing import services as processing
 from ujiweb.processing.models import ProcessingRun
 from ujiweb.studies.models import Session, Trial
-from ujiweb.studies.services.problems import UploadProblem, UploadRejected
 from ujiweb.studies.services.upload_checks import TrialUpload, options_problems, trial_problems
 
 
@@ -47,13 +47,11 @@ def update_session(*, user, session: Session, **changes) -> Session:
     if "protocol" in changes:
         changes["protocol"] = (changes["protocol"] or "").strip()
         if len(changes["protocol"]) > 200:
-            raise UploadRejected(
-                [UploadProblem("", "", "The protocol is longer than 200 characters.")]
-            )
+            raise Refused([Problem("", "", "The protocol is longer than 200 characters.")])
     if "notes" in changes:
         changes["notes"] = changes["notes"] or ""
     if "date" in changes and not isinstance(changes["date"], dt.date):
-        raise UploadRejected([UploadProblem("", "", "Give the session date as YYYY-MM-DD.")])
+        raise Refused([Problem("", "", "Give the session date as YYYY-MM-DD.")])
     for name, value in changes.items():
         setattr(session, name, value)
     if changes:
@@ -69,7 +67,7 @@ def reprocess_session(
 
     With ``options`` the session's options change to them first (so the next run, and the
     pages, show them); without, the session's current options are used. Raises
-    UploadRejected for options the library refuses, ``processing.services.RunInProgress``
+    Refused for options the library refuses, ``processing.services.RunInProgress``
     while a run is queued or running.
     """
     policy.require(user, Action.CONTRIBUTE, session)
@@ -77,7 +75,7 @@ def reprocess_session(
         if options is not None:
             problems = options_problems(options)
             if problems:
-                raise UploadRejected(problems)
+                raise Refused(problems)
             session.save(update_fields=session.set_process_options(options))
         return processing.queue_run(session=session, options=session.process_options(), user=user)
 
@@ -97,7 +95,7 @@ def update_trial(*, user, trial: Trial, **changes) -> Trial:
     merged["object_name"] = (merged["object_name"] or "").strip()
     key = f"trials.{trial.position}"
     problems = [
-        UploadProblem(key, p.file_name, p.message)
+        Problem(key, p.file_name, p.message)
         for p in trial_problems(
             [
                 TrialUpload(
@@ -111,11 +109,11 @@ def update_trial(*, user, trial: Trial, **changes) -> Trial:
         )
     ]
     if not merged["label"]:
-        problems.append(UploadProblem(key, "", "Give the task a label."))
+        problems.append(Problem(key, "", "Give the task a label."))
     if len(merged["object_name"]) > 200:
-        problems.append(UploadProblem(key, "", "The object name is longer than 200 characters."))
+        problems.append(Problem(key, "", "The object name is longer than 200 characters."))
     if problems:
-        raise UploadRejected(problems)
+        raise Refused(problems)
     event_changed = merged["event_frame"] != trial.event_frame
     with transaction.atomic():
         for name in _TRIAL_LABELS:

@@ -14,11 +14,11 @@ from django.db import transaction
 
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
+from ujiweb.problems import Problem, Refused
 from ujiweb.processing import services as processing
 from ujiweb.processing.services import RunInProgress
 from ujiweb.studies import files
 from ujiweb.studies.models import Session, StoredFile, Trial
-from ujiweb.studies.services.problems import UploadProblem, UploadRejected
 from ujiweb.studies.services.upload_checks import (
     TrialUpload,
     check_files,
@@ -39,7 +39,7 @@ def replace_file(
     """Replace Ref1 (``target="ref1"``), Ref2 (``"ref2"``) or a trial's task file.
 
     The new file is checked together with the session's other files; on a problem nothing
-    changes (UploadRejected). Earlier runs keep their results and their record of the files
+    changes (Refused). Earlier runs keep their results and their record of the files
     they used. With ``reprocess`` a new run is queued and returned.
     """
     policy.require(user, Action.CONTRIBUTE, session)
@@ -64,7 +64,7 @@ def replace_file(
         }
         checked = check_files(directory, {key: upload}, options, fixed=fixed)
         if checked.problems:
-            raise UploadRejected(checked.problems)
+            raise Refused(checked.problems)
         saved: list[str] = []
         try:
             with transaction.atomic():
@@ -94,7 +94,7 @@ def add_trial(
     """Add a task file to ``session``, checked with the session's other files.
 
     Returns ``(trial, run)``: with ``reprocess`` the run queued for the session, else None.
-    Raises UploadRejected (nothing changes) or RunInProgress while the session is processed.
+    Raises Refused (nothing changes) or RunInProgress while the session is processed.
     """
     policy.require(user, Action.CONTRIBUTE, session)
     if processing.active_run(session) is not None:
@@ -102,9 +102,9 @@ def add_trial(
     current = _current_files(session)
     position = 1 + max((trial_index(k) for k in current if k.startswith("trials.")), default=-1)
     key = f"trials.{position}"
-    problems = [UploadProblem(key, p.file_name, p.message) for p in trial_problems([upload])]
+    problems = [Problem(key, p.file_name, p.message) for p in trial_problems([upload])]
     if problems:
-        raise UploadRejected(problems)
+        raise Refused(problems)
     options = session.process_options()
     with files.staging_dir() as directory:
         fixed = {
@@ -113,7 +113,7 @@ def add_trial(
         }
         checked = check_files(directory, {key: upload.file}, options, fixed=fixed)
         if checked.problems:
-            raise UploadRejected(checked.problems)
+            raise Refused(checked.problems)
         saved: list[str] = []
         try:
             with transaction.atomic():

@@ -10,8 +10,8 @@ from django.db import IntegrityError, transaction
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab
+from ujiweb.problems import Problem, Refused
 from ujiweb.studies.models import Handedness, Sex, Subject
-from ujiweb.studies.services.problems import UploadProblem, UploadRejected
 
 
 @dataclass(frozen=True)
@@ -31,13 +31,13 @@ class SubjectSpec:
 _SUBJECT_FIELDS = tuple(f.name for f in fields(SubjectSpec))
 
 
-def subject_problems(spec: SubjectSpec) -> list[UploadProblem]:
+def subject_problems(spec: SubjectSpec) -> list[Problem]:
     """What is wrong with ``spec`` (empty when nothing is)."""
 
-    def p(message: str) -> UploadProblem:
-        return UploadProblem("subject", "", message)
+    def p(message: str) -> Problem:
+        return Problem("subject", "", message)
 
-    out: list[UploadProblem] = []
+    out: list[Problem] = []
     code = spec.code.strip()
     if not code:
         out.append(p("Give the subject a code (a pseudonym, not a name)."))
@@ -63,16 +63,16 @@ def subject_problems(spec: SubjectSpec) -> list[UploadProblem]:
 
 
 def create_subject(*, user, lab: Lab, spec: SubjectSpec) -> Subject:
-    """Create a subject in ``lab``; raises UploadRejected on bad fields or a taken code."""
+    """Create a subject in ``lab``; raises Refused on bad fields or a taken code."""
     policy.require(user, Action.CONTRIBUTE, lab)
     problems = subject_problems(spec)
     if problems:
-        raise UploadRejected(problems)
+        raise Refused(problems)
     try:
         with transaction.atomic():
             return insert_subject(user, lab, spec)
     except IntegrityError:
-        raise UploadRejected([code_taken(spec.code)]) from None
+        raise Refused([code_taken(spec.code)]) from None
 
 
 def update_subject(*, user, subject: Subject, **changes) -> Subject:
@@ -85,7 +85,7 @@ def update_subject(*, user, subject: Subject, **changes) -> Subject:
     spec = replace(current, **changes)
     problems = subject_problems(spec)
     if problems:
-        raise UploadRejected(problems)
+        raise Refused(problems)
     for name in _SUBJECT_FIELDS:
         setattr(subject, name, getattr(spec, name))
     subject.code = spec.code.strip()
@@ -93,7 +93,7 @@ def update_subject(*, user, subject: Subject, **changes) -> Subject:
         with transaction.atomic():
             subject.save()
     except IntegrityError:
-        raise UploadRejected([code_taken(spec.code)]) from None
+        raise Refused([code_taken(spec.code)]) from None
     return subject
 
 
@@ -104,7 +104,7 @@ def insert_subject(user, lab: Lab, spec: SubjectSpec) -> Subject:
     return Subject.objects.create(lab=lab, created_by=user, **values)
 
 
-def code_taken(code: str) -> UploadProblem:
-    return UploadProblem(
+def code_taken(code: str) -> Problem:
+    return Problem(
         "subject", "", f"A subject with code {code.strip()!r} already exists in this lab."
     )

@@ -1,7 +1,7 @@
 """Submitting a session: the upload form in one call.
 
 :func:`submit_session` reads every file with the kinematics readers and runs the library's
-pre-processing checks before anything is stored; any problem raises :class:`UploadRejected`
+pre-processing checks before anything is stored; any problem raises :class:`Refused`
 with one plain-language message per file, and nothing is written or queued. Otherwise the
 files are stored as received, the session and its trials are created and a processing run
 is queued when the transaction commits.
@@ -20,10 +20,10 @@ from kinematics.options import ProcessOptions
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.labs.models import Lab
+from ujiweb.problems import Problem, Refused
 from ujiweb.processing import services as processing
 from ujiweb.studies import files
 from ujiweb.studies.models import Session, StoredFile, Subject, Trial
-from ujiweb.studies.services.problems import UploadProblem, UploadRejected
 from ujiweb.studies.services.subjects import (
     SubjectSpec,
     code_taken,
@@ -57,7 +57,7 @@ def submit_session(
     """Check, store and queue a whole session; see the module docstring.
 
     Returns the new session; its queued run is ``session.runs.get()``. Raises
-    UploadRejected (nothing stored, nothing queued), Http404 when ``lab`` or ``subject``
+    Refused (nothing stored, nothing queued), Http404 when ``lab`` or ``subject``
     is not the user's, PermissionDenied when the user's role does not allow uploads.
     """
     policy.require(user, Action.CONTRIBUTE, lab)
@@ -69,14 +69,14 @@ def submit_session(
     else:
         policy.require(user, Action.CONTRIBUTE, subject)
         if subject.lab_id != lab.pk:
-            problems.append(UploadProblem("subject", "", "This subject belongs to another lab."))
+            problems.append(Problem("subject", "", "This subject belongs to another lab."))
     if problems:
-        raise UploadRejected(problems)
+        raise Refused(problems)
 
     with files.staging_dir() as directory:
         checked = check_files(directory, session_uploads(ref1, ref2, trials), options)
         if checked.problems:
-            raise UploadRejected(checked.problems)
+            raise Refused(checked.problems)
         saved: list[str] = []
         try:
             with transaction.atomic():
@@ -85,7 +85,7 @@ def submit_session(
                         with transaction.atomic():
                             subject = insert_subject(user, lab, subject)
                     except IntegrityError:
-                        raise UploadRejected([code_taken(subject.code)]) from None
+                        raise Refused([code_taken(subject.code)]) from None
                 stored = {
                     key: store_checked(checked, key, lab=lab, user=user, saved=saved)
                     for key in checked.staged

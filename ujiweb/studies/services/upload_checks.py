@@ -2,7 +2,7 @@
 
 Each file of a form is staged to a temporary folder and read with the kinematics readers;
 then the library's pre-processing checks run on the session as a whole (the new files with
-any the session already holds). Every problem becomes an :class:`UploadProblem` on the form
+any the session already holds). Every problem becomes an :class:`Problem` on the form
 field of the file it concerns. Files that pass are stored byte for byte, with what the
 reader found in them.
 """
@@ -22,9 +22,9 @@ from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
 from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
+from ujiweb.problems import Problem
 from ujiweb.studies import files
 from ujiweb.studies.models import FEIX_GRASPS, FileKind, StoredFile
-from ujiweb.studies.services.problems import UploadProblem
 
 log = logging.getLogger(__name__)
 
@@ -47,26 +47,26 @@ class TrialUpload:
 # --- Options and labels -----------------------------------------------------------------------
 
 
-def options_problems(options: ProcessOptions) -> list[UploadProblem]:
+def options_problems(options: ProcessOptions) -> list[Problem]:
     """The library's problems with ``options``, for the form's options; a profile must be
     a built-in name (a path would read a file on the worker's machine)."""
     return [
-        UploadProblem("options", "", message)
+        Problem("options", "", message)
         for message in kinematics_options.problems(options, profile_files=False)
     ]
 
 
-def trial_problems(trials: Sequence[TrialUpload]) -> list[UploadProblem]:
+def trial_problems(trials: Sequence[TrialUpload]) -> list[Problem]:
     """What is wrong with the labels of ``trials`` (the files are not read)."""
-    out: list[UploadProblem] = []
+    out: list[Problem] = []
     if not trials:
-        out.append(UploadProblem("", "", "Add at least one task file."))
+        out.append(Problem("", "", "Add at least one task file."))
     for i, t in enumerate(trials):
         key = f"trials.{i}"
         name = Path(t.file.name or "").name
         if t.grasp_type is not None and t.grasp_type not in FEIX_GRASPS:
             out.append(
-                UploadProblem(
+                Problem(
                     key,
                     name,
                     f"Grasp type {t.grasp_type} is not in the Feix taxonomy (1 to "
@@ -74,9 +74,9 @@ def trial_problems(trials: Sequence[TrialUpload]) -> list[UploadProblem]:
                 )
             )
         if t.repetition < 1:
-            out.append(UploadProblem(key, name, "The repetition number starts at 1."))
+            out.append(Problem(key, name, "The repetition number starts at 1."))
         if len(t.label) > 200:
-            out.append(UploadProblem(key, name, "The task label is longer than 200 characters."))
+            out.append(Problem(key, name, "The task label is longer than 200 characters."))
     return out
 
 
@@ -89,7 +89,7 @@ class CheckedFiles:
 
     staged: dict[str, files.StagedFile] = field(default_factory=dict)
     captures: dict[str, Capture] = field(default_factory=dict)
-    problems: list[UploadProblem] = field(default_factory=list)
+    problems: list[Problem] = field(default_factory=list)
 
 
 def parse_summary(capture: Capture) -> dict:
@@ -116,7 +116,7 @@ def check_uploads(
     ref2: File,
     trials: Sequence[TrialUpload],
     options: ProcessOptions = DEFAULT_OPTIONS,
-) -> list[UploadProblem]:
+) -> list[Problem]:
     """Every problem ``submit_session`` would refuse these files for (nothing is stored)."""
     problems = options_problems(options) + trial_problems(trials)
     if problems:
@@ -152,7 +152,7 @@ def check_files(
         out.staged[key] = staged
         if len(staged.name) > MAX_NAME_LENGTH:
             out.problems.append(
-                UploadProblem(
+                Problem(
                     key,
                     staged.name[:80] + "…",
                     f"The file name is {len(staged.name)} characters long; rename the file to "
@@ -161,11 +161,11 @@ def check_files(
             )
             continue
         if staged.size == 0:
-            out.problems.append(UploadProblem(key, staged.name, f"{staged.name} is empty."))
+            out.problems.append(Problem(key, staged.name, f"{staged.name} is empty."))
             continue
         if staged.size > max_bytes:
             out.problems.append(
-                UploadProblem(
+                Problem(
                     key,
                     staged.name,
                     f"{staged.name} is {staged.size / 1e6:.0f} MB; files up to "
@@ -176,12 +176,12 @@ def check_files(
         try:
             out.captures[key] = _read(staged.path, staged.name)
         except KinematicsInputError as exc:
-            out.problems.append(UploadProblem(key, staged.name, str(exc)))
+            out.problems.append(Problem(key, staged.name, str(exc)))
     for key, (path, name) in (fixed or {}).items():
         try:
             out.captures[key] = _read(path, name)
         except KinematicsInputError as exc:
-            out.problems.append(UploadProblem(key, name, str(exc)))
+            out.problems.append(Problem(key, name, str(exc)))
     if out.problems:
         return out
 
@@ -201,7 +201,7 @@ def check_files(
     for problem in problems:
         keys = names.get(problem.source) or ["options" if problem.source == "options" else ""]
         for key in keys:
-            out.problems.append(UploadProblem(key, problem.source, problem.message))
+            out.problems.append(Problem(key, problem.source, problem.message))
     return out
 
 

@@ -23,7 +23,7 @@ def dashboard(request):
 @require_GET
 @login_required
 def lab_dashboard(request, lab_id):
-    lab = labs.lab_for(request.user, lab_id)
+    lab = labs.lab_by_id(request.user, lab_id)
     return render(
         request,
         "web/dashboard.html",

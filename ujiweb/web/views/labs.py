@@ -38,13 +38,13 @@ def _members_page(request, lab, invite=None, status=200):
 @require_GET
 @login_required
 def lab_members(request, lab_id):
-    return _members_page(request, labs.lab_for(request.user, lab_id))
+    return _members_page(request, labs.lab_by_id(request.user, lab_id))
 
 
 @require_POST
 @login_required
 def lab_invite(request, lab_id):
-    lab = labs.lab_for(request.user, lab_id, Action.MANAGE)
+    lab = labs.lab_by_id(request.user, lab_id, Action.MANAGE)
     form = InviteForm(request.POST)
     if form.is_valid():
         try:
@@ -68,7 +68,7 @@ def lab_invite(request, lab_id):
 @require_POST
 @login_required
 def lab_member_role(request, lab_id):
-    lab = labs.lab_for(request.user, lab_id, Action.MANAGE)
+    lab = labs.lab_by_id(request.user, lab_id, Action.MANAGE)
     form = RoleForm(request.POST)
     if not form.is_valid():
         messages.error(request, "Choose one of the roles.")
@@ -86,7 +86,7 @@ def lab_member_role(request, lab_id):
 @require_POST
 @login_required
 def lab_member_remove(request, lab_id):
-    lab = labs.lab_for(request.user, lab_id, Action.MANAGE)
+    lab = labs.lab_by_id(request.user, lab_id, Action.MANAGE)
     form = RemoveForm(request.POST)
     if not form.is_valid():
         raise Http404("No member named.")
@@ -105,6 +105,6 @@ def lab_member_remove(request, lab_id):
 @require_GET
 @login_required
 def lab_activity(request, lab_id):
-    lab = labs.lab_for(request.user, lab_id, Action.MANAGE)
+    lab = labs.lab_by_id(request.user, lab_id, Action.MANAGE)
     events = list(audit.events_of(request.user, lab)[:EVENTS_SHOWN])
     return render(request, "web/lab_activity.html", {"lab": lab, "events": events})

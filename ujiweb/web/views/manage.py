@@ -10,6 +10,7 @@ from django.urls import reverse
 from django.views.decorators.http import require_http_methods
 
 from ujiweb.access.policy import Action
+from ujiweb.problems import Refused
 from ujiweb.processing.services import RunInProgress
 from ujiweb.sharing import selectors as sharing_selectors
 from ujiweb.sharing import services as sharing
@@ -20,7 +21,7 @@ from ujiweb.web.manage_forms import DeleteForm, VisibilityForm
 @require_http_methods(["GET", "POST"])
 @login_required
 def session_sharing(request, session_id):
-    session = selectors.session_for(request.user, session_id, Action.SHARE)
+    session = selectors.session_by_id(request.user, session_id, Action.SHARE)
     other_labs, consortia = sharing_selectors.share_targets(request.user, session)
     choices = {"labs": other_labs, "consortia": consortia}
     status = 200
@@ -49,7 +50,7 @@ def session_sharing(request, session_id):
                     embargo_until=d["embargo_until"],
                     release_to=d["release_to"],
                 )
-            except sharing.SharingRejected as rejected:
+            except Refused as rejected:
                 for problem in rejected.problems:
                     form.add_error(problem.field, problem.message)
             else:
@@ -89,7 +90,7 @@ def _confirm_delete(request, obj, plan, code: str, back_url: str, perform):
 @require_http_methods(["GET", "POST"])
 @login_required
 def session_delete(request, session_id):
-    session = selectors.session_for(request.user, session_id, Action.DELETE)
+    session = selectors.session_by_id(request.user, session_id, Action.DELETE)
     plan = deletion.plan_session(request.user, session)
     return _confirm_delete(
         request,
@@ -104,7 +105,7 @@ def session_delete(request, session_id):
 @require_http_methods(["GET", "POST"])
 @login_required
 def subject_delete(request, subject_id):
-    subject = selectors.subject_for(request.user, subject_id, Action.DELETE)
+    subject = selectors.subject_by_id(request.user, subject_id, Action.DELETE)
     plan = deletion.plan_subject(request.user, subject)
     return _confirm_delete(
         request,

@@ -25,7 +25,7 @@ def _render(request, page, replace_form=None, status=200):
 @require_GET
 @login_required
 def session_detail(request, session_id):
-    session = studies.session_for(request.user, session_id)
+    session = studies.session_by_id(request.user, session_id)
     return _render(request, queries.session_page(request.user, session))
 
 
@@ -33,14 +33,14 @@ def session_detail(request, session_id):
 @never_cache
 @login_required
 def session_status(request, session_id):
-    session = studies.session_for(request.user, session_id)
+    session = studies.session_by_id(request.user, session_id)
     return JsonResponse(queries.session_progress(request.user, session))
 
 
 @require_POST
 @login_required
 def session_rerun(request, session_id):
-    session = studies.session_for(request.user, session_id, Action.CONTRIBUTE)
+    session = studies.session_by_id(request.user, session_id, Action.CONTRIBUTE)
     try:
         services.reprocess_session(user=request.user, session=session)
     except processing.RunInProgress as busy:
@@ -53,9 +53,9 @@ def session_rerun(request, session_id):
 @require_POST
 @login_required
 def session_replace_file(request, session_id):
-    session = studies.session_for(request.user, session_id, Action.CONTRIBUTE)
+    session = studies.session_by_id(request.user, session_id, Action.CONTRIBUTE)
     form = ReplaceFileForm(
-        request.POST, request.FILES, trials=studies.trials_of(request.user, session)
+        request.POST, request.FILES, trials=studies.trials_of_session(request.user, session)
     )
     if form.is_valid():
         try:
@@ -65,7 +65,7 @@ def session_replace_file(request, session_id):
                 target=form.target_input(),
                 upload=form.cleaned_data["file"],
             )
-        except services.UploadRejected as rejected:
+        except services.Refused as rejected:
             for problem in rejected.problems:
                 form.add_error("file", problem.message)
         except processing.RunInProgress as busy:

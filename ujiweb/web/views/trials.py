@@ -48,7 +48,7 @@ def _script_meta(page: queries.TrialPage) -> dict | None:
 @require_GET
 @login_required
 def trial_detail(request, trial_id):
-    trial = studies.trial_for(request.user, trial_id)
+    trial = studies.trial_by_id(request.user, trial_id)
     page = queries.trial_page(request.user, trial)
     return render(
         request,
@@ -71,7 +71,7 @@ def _binary(body: bytes) -> HttpResponse:
 @require_GET
 @login_required
 def trial_angles(request, result_id):
-    result = processing.trial_result_for(request.user, result_id)
+    result = processing.result_by_id(request.user, result_id)
     return _binary(queries.angles_bytes(request.user, result))
 
 
@@ -84,12 +84,12 @@ def trial_markers(request, result_id):
         step = 0
     if not 1 <= step <= 10_000:
         return HttpResponseBadRequest("step: expected a whole number of frames from 1 to 10000")
-    result = processing.trial_result_for(request.user, result_id)
+    result = processing.result_by_id(request.user, result_id)
     return _binary(queries.markers_bytes(request.user, result, step))
 
 
 @require_GET
 @login_required
 def trial_normalised(request, result_id):
-    result = processing.trial_result_for(request.user, result_id)
+    result = processing.result_by_id(request.user, result_id)
     return _binary(queries.normalised_bytes(request.user, result))

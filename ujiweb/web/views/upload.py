@@ -47,7 +47,7 @@ def upload(request):
                 options=form.options(),
                 protocol=form.cleaned_data["protocol"],
             )
-        except services.UploadRejected as rejected:
+        except services.Refused as rejected:
             attach_problems(form, tasks, rejected)
             status = 422
         else:

@@ -108,7 +108,7 @@ class Command(BaseCommand):
                             )
                         ],
                     )
-            except studies.UploadRejected as exc:
+            except studies.Refused as exc:
                 raise CommandError(f"The simulated session was refused: {exc}") from exc
             finally:
                 for h in handles.values():
