@@ -21,8 +21,9 @@ Signs
   plane; positive moves the distal segment toward -n: dorsally when the thumb plane lies
   near the palm plane, so palmar abduction is negative.
 - CMC4/CMC5 F/E: positive is palmar flexion of the 4th/5th metacarpal (cupping of the palm).
-  The metacarpal frames use MCP-to-MCP aux vectors (HAND_MODEL.md §3), so the palm joints
-  are coupled: a pure CMC4 flexion also shows as some CMC5 flexion and MCP5 abduction.
+  The metacarpal frames use MCP-to-MCP aux vectors (docs/method.md, "Segment frames"), so
+  the palm joints are coupled: a pure CMC4 flexion also shows as some CMC5 flexion and MCP5
+  abduction.
 - UJI wrist (wrist frame -> metacarpal 3): positive flexion is palmar flexion, positive
   deviation is ulnar deviation.
 - Axial rotation (about Y): positive is right-handed about the proximally pointing long axis.
@@ -61,93 +62,96 @@ _THUMB_AB = "out of the Ref2 thumb plane; positive toward -n (palmar abduction n
 _AXIAL = "right-handed about the distal segment's proximally pointing long axis"
 
 
+def _joint_angles(
+    joint: str,
+    proximal: str,
+    distal: str,
+    reference: str,
+    group: str,
+    *,
+    abduction: bool,
+    in_mot: bool = True,
+) -> tuple[Angle, Angle, Angle]:
+    """The flexion, abduction and axial entries of one hand joint (Z, X and Y)."""
+    low = joint.lower()
+    thumb = group == "thumb"
+    common = {
+        "joint": joint,
+        "reference": reference,
+        "group": group,
+        "proximal": proximal,
+        "distal": distal,
+    }
+    return (
+        Angle(
+            name=f"{low}_flexion",
+            kind="flexion",
+            axis="Z",
+            sign=_THUMB_FLEX if thumb else _FLEX,
+            in_mot=in_mot,
+            **common,
+        ),
+        Angle(
+            name=f"{low}_abduction",
+            kind="abduction",
+            axis="X",
+            sign=_THUMB_AB if thumb else _ULNAR,
+            in_mot=in_mot and abduction,
+            **common,
+        ),
+        Angle(name=f"{low}_rotation", kind="axial", axis="Y", sign=_AXIAL, in_mot=False, **common),
+    )
+
+
 def _hand_angles() -> list[Angle]:
-    out: list[Angle] = []
-
-    def joint(
-        j: str,
-        prox: str,
-        dist: str,
-        ref: str,
-        group: str,
-        *,
-        abduction: bool,
-        in_mot: bool = True,
-    ) -> None:
-        low = j.lower()
-        thumb = group == "thumb"
-        flex, ab = (_THUMB_FLEX, _THUMB_AB) if thumb else (_FLEX, _ULNAR)
-        out.append(Angle(f"{low}_flexion", j, "flexion", "Z", flex, ref, group, prox, dist, in_mot))
-        out.append(
-            Angle(
-                f"{low}_abduction",
-                j,
-                "abduction",
-                "X",
-                ab,
-                ref,
-                group,
-                prox,
-                dist,
-                in_mot and abduction,
-            )
-        )
-        out.append(Angle(f"{low}_rotation", j, "axial", "Y", _AXIAL, ref, group, prox, dist, False))
-
-    joint("CMC1", "metacarpal2", "metacarpal1", "Ref2", "thumb", abduction=True)
-    joint("MCP1", "metacarpal1", "proximal1", "Ref2", "thumb", abduction=True)
-    joint("IP1", "proximal1", "distal1", "Ref2", "thumb", abduction=False)
+    joints = [
+        _joint_angles("CMC1", "metacarpal2", "metacarpal1", "Ref2", "thumb", abduction=True),
+        _joint_angles("MCP1", "metacarpal1", "proximal1", "Ref2", "thumb", abduction=True),
+        _joint_angles("IP1", "proximal1", "distal1", "Ref2", "thumb", abduction=False),
+    ]
     for f, group in FINGERS.items():
-        joint(f"MCP{f}", f"metacarpal{f}", f"proximal{f}", "Ref1", group, abduction=True)
-        joint(f"PIP{f}", f"proximal{f}", f"middle{f}", "Ref1", group, abduction=False)
-        joint(f"DIP{f}", f"middle{f}", f"distal{f}", "Ref1", group, abduction=False)
-    joint("CMC4", "metacarpal3", "metacarpal4", "Ref1", "palm", abduction=False)
-    joint("CMC5", "metacarpal3", "metacarpal5", "Ref1", "palm", abduction=False)
+        joints += [
+            _joint_angles(
+                f"MCP{f}", f"metacarpal{f}", f"proximal{f}", "Ref1", group, abduction=True
+            ),
+            _joint_angles(f"PIP{f}", f"proximal{f}", f"middle{f}", "Ref1", group, abduction=False),
+            _joint_angles(f"DIP{f}", f"middle{f}", f"distal{f}", "Ref1", group, abduction=False),
+        ]
+    joints += [
+        _joint_angles("CMC4", "metacarpal3", "metacarpal4", "Ref1", "palm", abduction=False),
+        _joint_angles("CMC5", "metacarpal3", "metacarpal5", "Ref1", "palm", abduction=False),
+    ]
     # The UJI wrist: wrist frame -> metacarpal 3. Its F/E and Ab/Ad are named
     # flexion/deviation; they go to the .mot only when the task has no arm outputs.
-    out.append(
+    wrist = {
+        "joint": "WRIST",
+        "reference": "Ref1",
+        "group": "wrist",
+        "proximal": "wrist",
+        "distal": "metacarpal3",
+    }
+    uji_wrist = (
         Angle(
-            "uji_wrist_flexion",
-            "WRIST",
-            "flexion",
-            "Z",
-            "palmar flexion positive",
-            "Ref1",
-            "wrist",
-            "wrist",
-            "metacarpal3",
-            False,
-        )
-    )
-    out.append(
+            name="uji_wrist_flexion",
+            kind="flexion",
+            axis="Z",
+            sign="palmar flexion positive",
+            in_mot=False,
+            **wrist,
+        ),
         Angle(
-            "uji_wrist_deviation",
-            "WRIST",
-            "deviation",
-            "X",
-            "ulnar deviation positive",
-            "Ref1",
-            "wrist",
-            "wrist",
-            "metacarpal3",
-            False,
-        )
-    )
-    out.append(
+            name="uji_wrist_deviation",
+            kind="deviation",
+            axis="X",
+            sign="ulnar deviation positive",
+            in_mot=False,
+            **wrist,
+        ),
         Angle(
-            "uji_wrist_rotation",
-            "WRIST",
-            "axial",
-            "Y",
-            _AXIAL,
-            "Ref1",
-            "wrist",
-            "wrist",
-            "metacarpal3",
-            False,
-        )
+            name="uji_wrist_rotation", kind="axial", axis="Y", sign=_AXIAL, in_mot=False, **wrist
+        ),
     )
-    return out
+    return [a for entries in (*joints, uji_wrist) for a in entries]
 
 
 _WRIST_SOURCE = (
@@ -155,16 +159,21 @@ _WRIST_SOURCE = (
     "has no Upper Limb outputs (see the report's wrist_source)"
 )
 
+
+def _arm_angle(name: str, joint: str, output: str, sign: str = "Vicon sign") -> Angle:
+    return Angle(
+        name=name, joint=joint, kind="arm", axis=output, sign=sign, reference="Vicon", group="arm"
+    )
+
+
 ARM_ANGLES: tuple[Angle, ...] = (
-    Angle("shoulder_plane", "SHOULDER", "arm", "ShoulderAngles X", "Vicon sign", "Vicon", "arm"),
-    Angle(
-        "shoulder_elevation", "SHOULDER", "arm", "ShoulderAngles Y", "Vicon sign", "Vicon", "arm"
-    ),
-    Angle("shoulder_rotation", "SHOULDER", "arm", "ShoulderAngles Z", "Vicon sign", "Vicon", "arm"),
-    Angle("elbow_flexion", "ELBOW", "arm", "ElbowAngles X", "Vicon sign", "Vicon", "arm"),
-    Angle("pro_sup", "ELBOW", "arm", "ElbowAngles Y", "Vicon sign", "Vicon", "arm"),
-    Angle("wrist_flexion", "WRIST", "arm", "WristAngles X", _WRIST_SOURCE, "Vicon", "arm"),
-    Angle("wrist_deviation", "WRIST", "arm", "WristAngles Z", _WRIST_SOURCE, "Vicon", "arm"),
+    _arm_angle("shoulder_plane", "SHOULDER", "ShoulderAngles X"),
+    _arm_angle("shoulder_elevation", "SHOULDER", "ShoulderAngles Y"),
+    _arm_angle("shoulder_rotation", "SHOULDER", "ShoulderAngles Z"),
+    _arm_angle("elbow_flexion", "ELBOW", "ElbowAngles X"),
+    _arm_angle("pro_sup", "ELBOW", "ElbowAngles Y"),
+    _arm_angle("wrist_flexion", "WRIST", "WristAngles X", _WRIST_SOURCE),
+    _arm_angle("wrist_deviation", "WRIST", "WristAngles Z", _WRIST_SOURCE),
 )
 
 HAND_ANGLES: tuple[Angle, ...] = tuple(_hand_angles())

@@ -1,4 +1,6 @@
-"""The seven arm angles, taken from the Vicon Upper Limb model outputs (HAND_MODEL.md §5).
+"""The seven arm angles, taken from the Vicon Upper Limb model outputs.
+
+The method is in docs/method.md, section "Arm angles".
 
 Vicon computes shoulder angles in a YZY sequence and elbow and wrist angles in XZY; its
 model outputs hold them as three-component channels (``RShoulderAngles`` X, Y, Z, ...). The

@@ -1,10 +1,19 @@
 """Rotation matrices and the ZXY Euler decomposition of the UJI-Hand model.
 
-Convention (paper eq. 13, HAND_MODEL.md §4): a joint's reference-compensated rotation is
-written ``R = Rz(gamma) @ Rx(alpha) @ Ry(beta)`` — intrinsic rotations about the proximal
-frame's Z (flexion/extension), then the once-rotated X (abduction/adduction), then the
-twice-rotated Y (axial rotation about the distal segment's long axis). Inverting that
-product gives
+Production does not call this module's decomposition: the angles of every capture come
+from the compiled kernel :func:`kinematics.hand._zxy_arguments`, which composes each joint's
+rotation and writes the arguments of the same ``asin`` and ``atan2`` as below. Here is the
+readable statement of it, and the reference the kernel is held to:
+``test_the_kernel_gives_the_numpy_composition_and_decomposition`` in
+``tests/kinematics/test_hand_kernel.py`` requires the kernel's angles to equal those of
+:func:`decompose_zxy` within 1e-9 degrees, and ``tests/kinematics/test_euler.py`` holds
+:func:`decompose_zxy` to scipy's ``Rotation.as_euler("ZXY")``.
+
+Convention (paper eq. 13; docs/method.md, "The ZXY decomposition"): a joint's
+reference-compensated rotation is written ``R = Rz(gamma) @ Rx(alpha) @ Ry(beta)`` —
+intrinsic rotations about the proximal frame's Z (flexion/extension), then the once-rotated
+X (abduction/adduction), then the twice-rotated Y (axial rotation about the distal segment's
+long axis). Inverting that product gives
 
     alpha = asin(R[2, 1]),  beta = atan2(-R[2, 0], R[2, 2]),  gamma = atan2(-R[0, 1], R[1, 1]).
 

@@ -1,7 +1,7 @@
 """Segment frames (local coordinate systems) of the UJI-Hand model.
 
-Every segment follows one pattern (HAND_MODEL.md §3), for markers at its proximal and
-distal ends::
+Every segment follows one pattern (docs/method.md, "Segment frames"), for markers at its
+proximal and distal ends::
 
     Y = unit(P_proximal - P_distal)     long axis, pointing proximally
     X = unit(Y x aux)                   aux: an auxiliary vector
@@ -33,9 +33,10 @@ from kinematics.jit import kernel, typed_kernel
 Points = Mapping[str, np.ndarray]
 
 #: Segments whose aux vector is a difference of two markers: name -> (proximal, distal,
-#: aux head, aux tail). The MCP-to-MCP aux vectors point radially (HAND_MODEL.md §3).
+#: aux head, aux tail), so Y = proximal - distal and aux = head - tail. The MCP-to-MCP aux
+#: vectors point radially (docs/method.md, "Segment frames").
 VECTOR_AUX_SEGMENTS: dict[str, tuple[str, str, str, str]] = {
-    "wrist": ("WRC", "FRA", "WRA", "WRB"),  # origin WRC, Y = FRA - WRC (see _wrist_y)
+    "wrist": ("FRA", "WRC", "WRA", "WRB"),  # Y = FRA - WRC; its origin is WRC, the distal one
     "metacarpal2": ("CMC2", "MCP2", "MCP2", "MCP3"),
     "metacarpal3": ("CMC3", "MCP3", "MCP2", "MCP4"),
     "metacarpal4": ("CMC4", "MCP4", "MCP3", "MCP5"),
@@ -199,9 +200,11 @@ def calibrate_thumb(pose: Mapping[str, np.ndarray], *, source: str = "Ref2") -> 
     return ThumbCalibration(normal=normal, psi=psi, planarity=planarity, curl_deg=curl_deg)
 
 
-#: The marker at each segment's origin (its proximal marker).
+#: The marker at each segment's origin: its proximal marker, but the wrist centre WRC for the
+#: wrist frame (the paper's eq. 2), whose proximal marker FRA lies up the forearm.
 ORIGIN_MARKERS: dict[str, str] = {
     **{s: spec[0] for s, spec in VECTOR_AUX_SEGMENTS.items()},
+    "wrist": "WRC",
     **{s: spec[0] for s, spec in THUMB_SEGMENTS.items()},
     **{s: spec[0] for s, spec in Z_AUX_SEGMENTS.items()},
 }
@@ -234,8 +237,6 @@ def _segment_table() -> np.ndarray:
     for s in SEGMENTS:
         if s in VECTOR_AUX_SEGMENTS:
             prox, dist, head, tail = VECTOR_AUX_SEGMENTS[s]
-            if s == "wrist":  # origin WRC, but Y = FRA - WRC: FRA is the proximal marker
-                prox, dist = dist, prox
             rows.append((at[prox], at[dist], _AUX_MARKERS, at[head], at[tail]))
         elif s in THUMB_SEGMENTS:
             prox, dist = THUMB_SEGMENTS[s]

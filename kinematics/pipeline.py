@@ -24,7 +24,14 @@ from kinematics.arm import ArmMapping, arm_angles
 from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
 from kinematics.frames import mirror
-from kinematics.hand import JOINT_MARKERS, JOINTS, HandReference, angle_names, build_reference
+from kinematics.hand import (
+    JOINT_MARKERS,
+    JOINTS,
+    HandAngles,
+    HandReference,
+    angle_names,
+    build_reference,
+)
 from kinematics.hand import hand_angles as compute_hand_angles
 from kinematics.options import SIDE
 from kinematics.options import ProcessOptions as ProcessOptions  # part of this API
@@ -227,60 +234,20 @@ def _task_result(
     capture = m.capture
     points, masks, qc = _prepare_task(m, mode, options)
     arm = arm_angles(capture, side=side, subject=m.map.subject, mapping=_arm_mapping(options))
-    n = capture.n_frames
-    lead = [c for c in dictionary.MOT_ARM_COLUMNS if c in arm] or [
-        "wrist_flexion",
-        "wrist_deviation",
-    ]
-    # One column-major table: the hand angles are computed straight into their rows.
-    rows = np.empty((len(lead) + 3 * len(JOINTS), n))
-    hand_rows = rows[len(lead) :].reshape(len(JOINTS), 3, n)
-    hand = compute_hand_angles(points, reference, mirror=side == "left", out=hand_rows)
-    columns: dict[str, np.ndarray] = {}
-    fills: dict[str, np.ndarray] = {}
-    no_fill = np.zeros(n, dtype=bool)
-    wrist_source = "vicon" if arm else "uji"
-    for i, col in enumerate(lead):
-        if arm:
-            rows[i] = arm[col]
-            fills[col] = no_fill
-        else:
-            # No Upper Limb outputs: the .mot wrist coordinates come from the UJI wrist.
-            rows[i] = hand.values[f"uji_{col}"]
-            fills[col] = _joint_fill("WRIST", masks, n)
-        columns[col] = rows[i]
-    for joint, _, _, _ in JOINTS:
-        flag = _joint_fill(joint, masks, n)
-        for col in angle_names(joint):
-            columns[col], fills[col] = hand.values[col], flag
-    names = tuple(columns)
-    mot = tuple(c for c in dictionary.MOT_ARM_COLUMNS if c in columns) + dictionary.MOT_HAND_COLUMNS
-    frames = np.asarray(capture.frames)
-    table = AngleTable(
-        frames=frames,
-        time=(frames - capture.first_frame) / capture.rate_hz,
-        names=names,
-        values=rows.T,
-        filled=np.stack([fills[c] for c in names]).T,
-        mot_columns=mot,
-    )
-    singular = {j: int(s.sum()) for j, s in hand.singular.items() if s.any()}
-    # Within a few degrees of alpha = ±90° the ZXY sequence hardly separates F/E from axial
-    # rotation: count those frames so a reader can doubt them (none occur on real hands).
-    near = {
-        j: int(k)
-        for j, _, _, _ in JOINTS
-        if (k := np.count_nonzero(np.abs(hand.values[angle_names(j)[1]]) > NEAR_GIMBAL_DEG))
-    }
+    table, hand = _angle_table(capture, points, masks, arm, reference, mirror=side == "left")
+    mot = table.mot_columns
+    columns = dict(zip(table.names, table.values.T, strict=True))
+    fills = dict(zip(table.names, table.filled.T, strict=True))
+    singular, near, warnings = _gimbal_qc(capture.source, hand)
     qc.update(
         {
             "name": name,
             "source": capture.source,
-            "n_frames": n,
+            "n_frames": capture.n_frames,
             "rate_hz": capture.rate_hz,
             "first_frame": capture.first_frame,
             "subject": m.map.subject,
-            "wrist_source": wrist_source,
+            "wrist_source": "vicon" if arm else "uji",
             "arm_outputs": bool(arm),
             "gimbal_frames": singular,
             "near_gimbal_frames": near,
@@ -289,17 +256,81 @@ def _task_result(
             "unmatched_labels": list(m.map.unmatched),
         }
     )
+    qc["warnings"] = warnings
+    return TaskResult(name=name, capture=capture, angles=table, markers=points, filled=masks, qc=qc)
+
+
+def _angle_table(
+    capture: Capture,
+    points: Mapping[str, np.ndarray],
+    masks: Mapping[str, np.ndarray],
+    arm: Mapping[str, np.ndarray],
+    reference: HandReference,
+    *,
+    mirror: bool,
+) -> tuple[AngleTable, HandAngles]:
+    """The task's angle table: the arm (or UJI wrist) columns, then every hand angle.
+
+    The hand angles are computed straight into their rows of one column-major table.
+    """
+    n = capture.n_frames
+    lead = [c for c in dictionary.MOT_ARM_COLUMNS if c in arm] or [
+        "wrist_flexion",
+        "wrist_deviation",
+    ]
+    rows = np.empty((len(lead) + 3 * len(JOINTS), n))
+    hand_rows = rows[len(lead) :].reshape(len(JOINTS), 3, n)
+    hand = compute_hand_angles(points, reference, mirror=mirror, out=hand_rows)
+    names: list[str] = []
+    fills: list[np.ndarray] = []
+    no_fill = np.zeros(n, dtype=bool)
+    for i, col in enumerate(lead):
+        if arm:
+            rows[i] = arm[col]
+            fills.append(no_fill)
+        else:
+            # No Upper Limb outputs: the .mot wrist coordinates come from the UJI wrist.
+            rows[i] = hand.values[f"uji_{col}"]
+            fills.append(_joint_fill("WRIST", masks, n))
+        names.append(col)
+    for joint, _, _, _ in JOINTS:
+        flag = _joint_fill(joint, masks, n)
+        for col in angle_names(joint):
+            names.append(col)
+            fills.append(flag)
+    mot = tuple(c for c in dictionary.MOT_ARM_COLUMNS if c in names) + dictionary.MOT_HAND_COLUMNS
+    frames = np.asarray(capture.frames)
+    table = AngleTable(
+        frames=frames,
+        time=(frames - capture.first_frame) / capture.rate_hz,
+        names=tuple(names),
+        values=rows.T,
+        filled=np.stack(fills).T,
+        mot_columns=mot,
+    )
+    return table, hand
+
+
+def _gimbal_qc(source: str, hand: HandAngles) -> tuple[dict[str, int], dict[str, int], list[str]]:
+    """Frames at and near the ZXY singularity per joint, and the warnings about them."""
+    singular = {j: int(s.sum()) for j, s in hand.singular.items() if s.any()}
+    # Within a few degrees of alpha = ±90° the ZXY sequence hardly separates F/E from axial
+    # rotation: count those frames so a reader can doubt them (none occur on real hands).
+    near = {
+        j: int(k)
+        for j, _, _, _ in JOINTS
+        if (k := np.count_nonzero(np.abs(hand.values[angle_names(j)[1]]) > NEAR_GIMBAL_DEG))
+    }
     warnings = [
-        f"{capture.source}: joint {j} reached the ZXY singularity in {k} frames; "
+        f"{source}: joint {j} reached the ZXY singularity in {k} frames; "
         "axial rotation set to 0 there"
         for j, k in singular.items()
     ] + [
-        f"{capture.source}: joint {j} is within {90 - NEAR_GIMBAL_DEG:g} degrees of the ZXY "
+        f"{source}: joint {j} is within {90 - NEAR_GIMBAL_DEG:g} degrees of the ZXY "
         f"singularity in {k} frames; its flexion and axial rotation are poorly separated there"
         for j, k in near.items()
     ]
-    qc["warnings"] = warnings
-    return TaskResult(name=name, capture=capture, angles=table, markers=points, filled=masks, qc=qc)
+    return singular, near, warnings
 
 
 def _joint_fill(joint: str, masks: Mapping[str, np.ndarray], n: int) -> np.ndarray:

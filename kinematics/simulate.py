@@ -173,30 +173,9 @@ def simulate_session(
     -------
     SimulatedSession
     """
-    if hand not in ("right", "left"):
-        raise KinematicsInputError(f"simulate: hand must be 'right' or 'left', got {hand!r}")
-    if posture not in ("grasp", "reference"):
-        raise KinematicsInputError(
-            f"simulate: posture must be 'grasp' or 'reference', got {posture!r}"
-        )
-    if not (isinstance(seed, int | np.integer) and seed >= 0):
-        raise KinematicsInputError(f"simulate: seed must be an integer >= 0, got {seed!r}")
-    if not rate_hz > 0 or not noise_mm >= 0:
-        raise KinematicsInputError(
-            f"simulate: expected rate_hz > 0 and noise_mm >= 0, got {rate_hz!r}, {noise_mm!r}"
-        )
-    offset = np.array(cmc34_offset_mm, dtype=float)
-    offset = np.array([-float(offset), 0.0, 0.0]) if offset.ndim == 0 else offset
-    if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-        raise KinematicsInputError(
-            f"simulate: cmc34_offset_mm must be a number or 3 numbers, got {cmc34_offset_mm!r}"
-        )
-    n = int(round(duration_s * rate_hz))
-    if n < 2:
-        raise KinematicsInputError(
-            f"simulate: the task needs at least 2 frames, got duration_s={duration_s!r} at "
-            f"rate_hz={rate_hz!r}"
-        )
+    offset, n = _check_arguments(
+        seed, hand, posture, rate_hz, noise_mm, cmc34_offset_mm, duration_s
+    )
     geo_rng, task_rng, noise_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
     )
@@ -204,15 +183,8 @@ def simulate_session(
     amplitudes = grasp_amplitudes(task_rng, float(cmc45_amplitude_deg))
     if not axial:
         amplitudes = {k: 0.0 if k.endswith("_rotation") else v for k, v in amplitudes.items()}
-    timing = timings(task_rng, amplitudes)
-    pronation_timing = timings(task_rng, ["pronation"])["pronation"]
-
     tau = np.arange(n) / (n - 1)
-    angles = zero_angles(n)
-    if posture == "grasp":
-        for name, a in amplitudes.items():
-            angles[name] = a * bump(tau, timing[name])
-    pronation = bump(tau, pronation_timing)
+    angles, pronation = _task_motion(task_rng, tau, amplitudes, posture)
 
     side = "R" if hand == "right" else "L"
     noise = (noise_rng, float(noise_mm))
@@ -228,16 +200,6 @@ def simulate_session(
     if hand == "left":
         frames = {c: {k: _MIRROR @ h @ _FLIP_Z for k, h in fr.items()} for c, fr in frames.items()}
 
-    arm_columns = {
-        "shoulder_plane": arm["ShoulderAngles"][:, 0],
-        "shoulder_elevation": arm["ShoulderAngles"][:, 1],
-        "shoulder_rotation": arm["ShoulderAngles"][:, 2],
-        "elbow_flexion": arm["ElbowAngles"][:, 0],
-        "pro_sup": arm["ElbowAngles"][:, 1],
-        "wrist_flexion": arm["WristAngles"][:, 0],
-        "wrist_deviation": arm["WristAngles"][:, 2],
-    }
-    true_angles = {k: arm_columns[k] for k in MOT_ARM_COLUMNS} | angles
     reference_angles = {
         w: {k: float(v[0]) for k, v in static_angles(w, 1).items()} for w in ("ref1", "ref2")
     }
@@ -264,12 +226,80 @@ def simulate_session(
         ref1=captures["ref1"],
         ref2=captures["ref2"],
         task=task,
-        true_angles=true_angles,
+        true_angles=_arm_columns(arm) | angles,
         reference_angles=reference_angles,
         segment_frames=frames,
         hand=hand,
         params=params,
     )
+
+
+def _check_arguments(
+    seed: int,
+    hand: str,
+    posture: str,
+    rate_hz: float,
+    noise_mm: float,
+    cmc34_offset_mm: float | Sequence[float],
+    duration_s: float,
+) -> tuple[np.ndarray, int]:
+    """Refuse bad arguments of :func:`simulate_session`; the CMC3/CMC4 offset as 3 numbers
+    and the number of task frames."""
+    if hand not in ("right", "left"):
+        raise KinematicsInputError(f"simulate: hand must be 'right' or 'left', got {hand!r}")
+    if posture not in ("grasp", "reference"):
+        raise KinematicsInputError(
+            f"simulate: posture must be 'grasp' or 'reference', got {posture!r}"
+        )
+    if not (isinstance(seed, int | np.integer) and seed >= 0):
+        raise KinematicsInputError(f"simulate: seed must be an integer >= 0, got {seed!r}")
+    if not rate_hz > 0 or not noise_mm >= 0:
+        raise KinematicsInputError(
+            f"simulate: expected rate_hz > 0 and noise_mm >= 0, got {rate_hz!r}, {noise_mm!r}"
+        )
+    offset = np.array(cmc34_offset_mm, dtype=float)
+    offset = np.array([-float(offset), 0.0, 0.0]) if offset.ndim == 0 else offset
+    if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+        raise KinematicsInputError(
+            f"simulate: cmc34_offset_mm must be a number or 3 numbers, got {cmc34_offset_mm!r}"
+        )
+    n = int(round(duration_s * rate_hz))
+    if n < 2:
+        raise KinematicsInputError(
+            f"simulate: the task needs at least 2 frames, got duration_s={duration_s!r} at "
+            f"rate_hz={rate_hz!r}"
+        )
+    return offset, n
+
+
+def _task_motion(
+    rng: np.random.Generator, tau: np.ndarray, amplitudes: dict[str, float], posture: str
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The task's hand angles (degrees) and forearm pronation profile over ``tau`` in [0, 1].
+
+    The timings are drawn from ``rng`` whatever the posture, so a seed gives the same hand.
+    """
+    timing = timings(rng, amplitudes)
+    pronation_timing = timings(rng, ["pronation"])["pronation"]
+    angles = zero_angles(tau.size)
+    if posture == "grasp":
+        for name, a in amplitudes.items():
+            angles[name] = a * bump(tau, timing[name])
+    return angles, bump(tau, pronation_timing)
+
+
+def _arm_columns(arm: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The 7 arm columns, in .mot order, from the simulated Upper Limb outputs."""
+    columns = {
+        "shoulder_plane": arm["ShoulderAngles"][:, 0],
+        "shoulder_elevation": arm["ShoulderAngles"][:, 1],
+        "shoulder_rotation": arm["ShoulderAngles"][:, 2],
+        "elbow_flexion": arm["ElbowAngles"][:, 0],
+        "pro_sup": arm["ElbowAngles"][:, 1],
+        "wrist_flexion": arm["WristAngles"][:, 0],
+        "wrist_deviation": arm["WristAngles"][:, 2],
+    }
+    return {k: columns[k] for k in MOT_ARM_COLUMNS}
 
 
 def segment_frames_truth(sim: SimulatedSession, capture: str = "task") -> dict[str, np.ndarray]:

@@ -3,7 +3,7 @@
 The hand is independent of the angle-recovery code: it has its own rotations and its own
 frame construction, and it builds every segment *from the angles* rather than from the
 markers. :mod:`kinematics.simulate` draws its motion and turns its markers into captures.
-Conventions are those of ``HAND_MODEL.md``, stated once here.
+Conventions are those of ``docs/method.md``, stated once here.
 
 Frames and joints
 -----------------
@@ -109,7 +109,7 @@ def _trans(v: Any) -> np.ndarray:
 
 
 def _frame(proximal: np.ndarray, distal: np.ndarray, aux: np.ndarray) -> np.ndarray:
-    """The HAND_MODEL §3 construction, shape ``(..., 4, 4)``; used on the reference geometry."""
+    """The frame rule of docs/method.md, shape ``(..., 4, 4)``; used on the reference geometry."""
     y = proximal - distal
     y = y / np.linalg.norm(y, axis=-1, keepdims=True)
     x = np.cross(y, aux)

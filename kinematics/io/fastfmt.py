@@ -5,6 +5,7 @@ formatting spend seconds on them. In :func:`iter_table` a compiled loop
 (:func:`_format_rows`) writes the text of a few thousand rows at a time into a preallocated
 byte buffer, reading every value where it lies in its block: no table of all the values is
 built. (Blocks stored column by column are first copied to row order, a piece at a time.)
+The addresses the kernel reads at, and their lifetime, are :mod:`kinematics.io.rawmem`'s.
 For a value ``x`` written with ``d`` decimals:
 
 1. ``N = rint(|x| * 10**d)`` holds the digits. The product rounds once, so ``rint`` can only
@@ -34,10 +35,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic
 
+from kinematics.io.rawmem import KINDS, BlockTable, load_byte, load_float, store_word
 from kinematics.jit import kernel
 
 __all__ = ["MAX_DIGITS", "format_table", "iter_table", "write_text"]
@@ -59,8 +58,6 @@ _SHORT = np.array([10.0 ** (7 + d) if d <= 6 and sys.byteorder == "little" else 
                    for d in range(MAX_DIGITS)])  # fmt: skip
 _U1, _U2, _U3, _U8, _U32, _U64 = (np.uint64(v) for v in (1, 2, 3, 8, 32, 64))
 _MINUS, _POINT = np.uint64(ord("-")), np.uint64(ord("."))
-#: Dtypes the kernel reads as they are (the kinds of :func:`_layout`); others become float64.
-_KINDS = {np.dtype(np.float64): 0, np.dtype(np.bool_): 1}
 
 
 def format_table(
@@ -128,8 +125,9 @@ def iter_table(
             raise ValueError(
                 f"cannot write values with {d} decimals: more than {MAX_DIGITS} digits"
             )
-    mats = [m for m, _ in kept]  # held here: the kernel reads them at their addresses
-    layout = _layout(mats, [d for _, d in kept])
+    mats = [m for m, _ in kept]
+    # Kept referenced in this frame while the kernel reads at its addresses (rawmem's contract)
+    table = BlockTable(mats, [d for _, d in kept])
     row_bytes = sum(m.shape[1] for m in mats) * (max(_CELL_BYTES, len(nan)) + 1) + len(newline)
     rows = max(1, min(_PIECE_ROWS, _PIECE_BYTES // row_bytes))
     texts = (sep.encode("ascii"), newline.encode("ascii"), nan.encode("ascii"))
@@ -143,9 +141,9 @@ def iter_table(
         hi = min(lo + rows, n)
         for b, m, buf in staged:  # row lo of the block is now row 0 of its buffer
             np.copyto(buf[: hi - lo], m[lo:hi])
-            layout[b, :3] = buf.ctypes.data - lo * buf.strides[0], buf.strides[0], buf.strides[1]
+            table.stage(b, buf, lo)
         out = np.empty((hi - lo) * row_bytes + 8, np.uint8)  # + 8: a word stored at the end
-        size = _format_rows(layout, lo, hi, sep_b[0], newline_b, nan_b, out, fault)
+        size = _format_rows(table.layout, lo, hi, sep_b[0], newline_b, nan_b, out, fault)
         if size < 0:
             row, block, col = fault
             raise ValueError(
@@ -168,7 +166,7 @@ def write_text(path: str | os.PathLike[str], header: str, rows: Iterator[memoryv
 def _as_matrix(values: np.ndarray) -> np.ndarray:
     """``values`` as a 2-D array of a dtype the kernel reads (float64 or bool)."""
     m = np.asarray(values)
-    if m.dtype not in _KINDS:
+    if m.dtype not in KINDS:
         m = m.astype(np.float64) if m.dtype.kind in "biuf" else np.asarray(values, np.float64)
     if m.ndim == 1:
         m = m[:, None]
@@ -177,51 +175,9 @@ def _as_matrix(values: np.ndarray) -> np.ndarray:
     return m
 
 
-def _layout(mats: list[np.ndarray], decimals: list[int]) -> np.ndarray:
-    """Shape (n_blocks, 6): address of the first value, row and column strides in bytes,
-    number of columns, kind (see :data:`_KINDS`) and decimals of every block."""
-    return np.array(
-        [
-            (m.ctypes.data, m.strides[0], m.strides[1], m.shape[1], _KINDS[m.dtype], d)
-            for m, d in zip(mats, decimals, strict=True)
-        ],
-        np.int64,
-    )
-
-
-def _loader(value_type, ir_type):  # type: ignore[no-untyped-def]
-    """An intrinsic that reads one ``value_type`` at an integer address."""
-
-    @intrinsic
-    def load(typingctx, address):  # type: ignore[no-untyped-def]
-        def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
-            return builder.load(builder.inttoptr(args[0], ir_type.as_pointer()), align=1)
-
-        return value_type(types.int64), codegen
-
-    return load
-
-
-_load_float = _loader(types.float64, ir.DoubleType())
-_load_byte = _loader(types.uint8, ir.IntType(8))
-
-
-@intrinsic
-def _store_word(typingctx, buf, index, word):  # type: ignore[no-untyped-def]
-    """``buf[index:index + 8] = word`` (uint64, native byte order): one unaligned store."""
-
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
-        data = context.make_array(sig.args[0])(context, builder, args[0]).data
-        ptr = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
-        builder.store(args[2], ptr, align=1)
-        return context.get_dummy_value()
-
-    return types.void(buf, types.uint64, types.uint64), codegen
-
-
 @kernel
 def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore[no-untyped-def]
-    """Write rows ``lo:hi`` of the blocks of ``layout`` (see :func:`_layout`) into ``out``.
+    """Write rows ``lo:hi`` of the blocks of ``layout`` (a :class:`BlockTable`'s) into ``out``.
 
     ``sep`` is the separator byte, ``newline`` and ``nan`` the bytes of the row terminator
     and of a NaN cell; ``out`` holds ``8 + (hi - lo) * (n_cols * (max(18, len(nan)) + 1) +
@@ -237,7 +193,7 @@ def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore
             step, kind, d = layout[b, 2], layout[b, 4], layout[b, 5]
             for c in range(layout[b, 3]):
                 if kind == 1:  # bool: a fill flag, say
-                    flag = _load_byte(at) != 0
+                    flag = load_byte(at) != 0
                     at += step
                     if d == 0:
                         out[q], out[q + _U1] = 48 + flag, sep
@@ -245,7 +201,7 @@ def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore
                         continue
                     x = np.float64(flag)
                 else:
-                    x = _load_float(at)
+                    x = load_float(at)
                     at += step
                 a = abs(x)
                 neg = math.copysign(1.0, x) < 0.0
@@ -287,7 +243,7 @@ def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore
                         word |= np.uint64(_QUADS[np.uint64(whole % 10000)]) << _U32
                         word >>= _U64 - _U8 * k  # the leading zeros out
                     sign = np.uint64(neg)
-                    _store_word(out, q, (word << (_U8 * sign)) | (sign * _MINUS))
+                    store_word(out, q, (word << (_U8 * sign)) | (sign * _MINUS))
                     q += sign + k
                     if d == 0:
                         out[q] = sep
@@ -300,7 +256,7 @@ def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore
                         digits = np.uint64(_QUADS[np.uint64(frac // 10000)])
                         digits |= np.uint64(_QUADS[np.uint64(frac % 10000)]) << _U32
                         digits >>= _U64 - _U8 * ud
-                    _store_word(out, q, _POINT | (digits << _U8) | (sep_word << (_U8 * ud + _U8)))
+                    store_word(out, q, _POINT | (digits << _U8) | (sep_word << (_U8 * ud + _U8)))
                     q += ud + _U2
                     continue
                 p = np.int64(q)  # longer numbers: from the separator backwards

@@ -1,6 +1,6 @@
 """The subject's OpenSim model as data: bodies with their solids, joints and markers.
 
-The model is generated from the session's reference postures (HAND_MODEL.md §9);
+The model is generated from the session's reference postures (docs/method.md, "Outputs");
 :mod:`kinematics.io.osim` writes it as ``model.osim``. Every number and shape comes from this
 module and the subject's markers; no third-party model or mesh is used, and all visible
 geometry is OpenSim's analytic cylinders, ellipsoids and bricks.

@@ -23,10 +23,7 @@ from kinematics.simulate import simulate_session
 def _numpy_frames(points, thumb):
     frames = {}
     for s, (prox, dist, head, tail) in VECTOR_AUX_SEGMENTS.items():
-        y = points[prox] - points[dist]
-        if s == "wrist":
-            y = -y  # Y = FRA - WRC
-        frames[s] = axes_from(y, points[head] - points[tail])
+        frames[s] = axes_from(points[prox] - points[dist], points[head] - points[tail])
     for s, (prox, dist) in THUMB_SEGMENTS.items():
         r = axes_from(points[prox] - points[dist], points["MCP1B"] - points["MCP1A"])
         c, si = np.cos(thumb.psi[s]), np.sin(thumb.psi[s])

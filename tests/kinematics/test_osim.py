@@ -290,7 +290,7 @@ def test_writing_a_model_does_not_need_opensim(tmp_path, monkeypatch):
 
 
 def write_mot(path: Path, time: np.ndarray, columns, values: np.ndarray) -> None:
-    """An OpenSim motion file as HAND_MODEL.md §8 describes it."""
+    """An OpenSim motion file as docs/method.md ("Outputs") describes it."""
     lines = [
         path.stem,
         "version=1",

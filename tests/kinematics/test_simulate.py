@@ -1,7 +1,7 @@
 """The synthetic session generator: geometry facts the recovery tests rely on.
 
 These tests check the generator against itself and against the marker construction of
-HAND_MODEL.md §3, written out here in a few lines; they do not run the recovery.
+docs/method.md ("Segment frames"), written out here in a few lines; they do not run the recovery.
 """
 
 from __future__ import annotations
@@ -177,7 +177,7 @@ def test_every_angle_is_zero_when_the_task_is_the_reference_posture():
 
 
 def test_the_default_geometry_is_what_the_marker_construction_rebuilds(sim):
-    """Every finger, palm and wrist frame is the one HAND_MODEL §3 builds from its markers."""
+    """Every finger, palm and wrist frame is the one docs/method.md builds from its markers."""
     m = markers(sim.task)
     frames = segment_frames_truth(sim)
     aux = {
