@@ -5,9 +5,11 @@ a Trajectories section with 33 markers, CRLF, 1% of the samples missing) in a te
 directory, or takes the export given with ``--csv``, then prints, without asserting anything:
 
 - the parse time of ``pandas.read_csv`` (one call per section, ``skiprows`` past its header;
-  with ``--csv``, the Trajectories section only) and of ``read_vicon_csv`` (the whole file,
-  both sections), and their ratio; read figures are the best of ``--repeat`` runs after a
-  first one;
+  with ``--csv``, the Trajectories section only), of ``pyarrow.csv.read_csv`` (the numeric
+  rows of every section, every column float64, empty cells null: parsing only, without
+  the copy to a numpy matrix the readers need) and of ``read_vicon_csv`` (the whole file,
+  both sections, headers and checks included), and their ratios; read figures are the best
+  of ``--repeat`` runs after a first one;
 - the first ``read_vicon_csv`` in a new process, once with an empty kernel cache (numba
   compiles the parser) and once with the cache filled, and the compilation time they imply;
 - the write times of ``write_mot`` (30 angle columns), ``write_trc`` (33 markers) and
@@ -69,6 +71,48 @@ def pandas_parse(path: Path, n: int) -> None:
     pd.read_csv(path, skiprows=5 + n + 1 + 5, header=None)
 
 
+def section_rows(data: bytes) -> list[tuple[int, int, int]]:
+    """(first byte, end byte, cells per row) of the numeric rows of every section."""
+    blocks = []
+    for title in (b"Model Outputs", b"Trajectories"):
+        at = data.find(title)
+        if at < 0:
+            continue
+        start = at
+        for _ in range(5):  # title, rate, names, components, units
+            start = data.index(b"\n", start) + 1
+        stop = data.find(b"\n\r\n", start)
+        stop = data.find(b"\n\n", start) if stop < 0 else stop
+        stop = len(data) if stop < 0 else stop + 1
+        first = data[start : data.index(b"\n", start)]
+        blocks.append((start, stop, first.count(b",") + 1))
+    return blocks
+
+
+def arrow_parse(path: Path) -> Callable[[], object] | None:
+    """``pyarrow.csv.read_csv`` of every section's numeric rows, or None without pyarrow."""
+    try:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+    except ImportError:
+        return None
+    data = pa.py_buffer(path.read_bytes())
+    blocks = section_rows(data.to_pybytes())
+
+    def parse() -> None:
+        for start, stop, n_cols in blocks:
+            names = [f"c{i}" for i in range(n_cols)]
+            pacsv.read_csv(
+                pa.BufferReader(data.slice(start, stop - start)),
+                read_options=pacsv.ReadOptions(column_names=names),
+                convert_options=pacsv.ConvertOptions(
+                    column_types=dict.fromkeys(names, pa.float64()), null_values=[""]
+                ),
+            )
+
+    return parse
+
+
 def header_lines(path: Path) -> int:
     """Lines before the Trajectories data rows (title, rate, names, components, units)."""
     with path.open(encoding="utf-8-sig") as fh:
@@ -111,9 +155,20 @@ def report_reads(csv: Path, pandas_parse: Callable[[], object], repeat: int) -> 
     (_, t_compile, t_second), (_, t_cached, _) = first_reads(csv)
     read_vicon_csv(csv)  # the kernels compiled or loaded, as in any later call
     t_pandas = best_of(repeat, pandas_parse)
+    arrow = arrow_parse(csv)
+    t_arrow = best_of(repeat, arrow) if arrow is not None else float("nan")
     t_read = best_of(repeat, lambda: read_vicon_csv(csv))
     print(f"pandas.read_csv (parse)   {t_pandas:7.3f} s")
-    print(f"read_vicon_csv            {t_read:7.3f} s   ratio to pandas {t_read / t_pandas:.2f}")
+    if arrow is None:
+        print("pyarrow.csv.read_csv      (pyarrow is not installed)")
+    else:
+        print(
+            f"pyarrow.csv.read_csv      {t_arrow:7.3f} s   ratio to pandas {t_arrow / t_pandas:.2f}"
+        )
+    print(
+        f"read_vicon_csv            {t_read:7.3f} s   ratio to pandas {t_read / t_pandas:.2f}, "
+        f"to pyarrow {t_read / t_arrow:.2f}"
+    )
     print(
         f"first read, new process   {t_compile:7.3f} s compiling the kernels (compilation "
         f"{t_compile - t_second:.2f} s), {t_cached:.3f} s with them cached"

@@ -14,6 +14,18 @@ rounded value, the one ``float(text)`` gives. The rare numbers outside that go t
 readers turn into a :class:`~kinematics.errors.KinematicsInputError` naming file and line.
 Texts of several megabytes are cut at line breaks into pieces of ``_CHUNK`` bytes that
 threads parse into their rows of one array (the kernels release the GIL).
+
+Why not pyarrow's CSV reader: it is slower here. On the 60,000-frame benchmark export
+(55 MB, a Model Outputs and a Trajectories section, 1 % of the cells empty;
+``benchmarks/bench_io.py``), ``pyarrow.csv.read_csv`` of the two sections' numeric rows,
+every column float64 and empty cells null, took 0.92 s where :func:`read_vicon_csv
+<kinematics.io.vicon_csv.read_vicon_csv>` read the whole file, headers and checks included,
+in 0.53 s (pandas' C parser: 0.82 s), on the same loaded 2-core machine. Parsing alone,
+section by section, pyarrow took 2.1 to 3.0 times as long as :func:`parse_rows` (block
+sizes of 1 to 16 MB, two threads each; 2.6 times with one thread each), and its columns
+still had to be copied into the ``(n_rows, n_cols)`` matrix the readers return (3.8 times
+in all). Keeping the reading speed within 10 % of this parser's is out of reach, so the
+parser stays.
 """
 
 from __future__ import annotations
