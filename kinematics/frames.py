@@ -6,7 +6,7 @@ proximal and distal ends::
     Y = unit(P_proximal - P_distal)     long axis, pointing proximally
     X = unit(Y x aux)                   aux: an auxiliary vector
     Z = X x Y
-    origin = the proximal marker
+    origin = the proximal marker (for the wrist frame: WRC, its distal one)
 
 For a right hand this gives X volar, Y proximal, Z radial. Left hands are mirrored into a
 right hand before frames are built (:func:`mirror`). :func:`segment_axes` builds every
