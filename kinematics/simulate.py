@@ -186,19 +186,16 @@ def simulate_session(
     tau = np.arange(n) / (n - 1)
     angles, pronation = _task_motion(task_rng, tau, amplitudes, posture)
 
-    side = "R" if hand == "right" else "L"
-    noise = (noise_rng, float(noise_mm))
-    frames, captures = {}, {}
-    for which in ("ref1", "ref2"):
-        fr, mk = pose(geo, static_angles(which, STATIC_FRAMES), static_wrist(which, STATIC_FRAMES))
-        frames[which] = fr
-        captures[which] = _capture(f"{which}.csv", mk, rate_hz, side, noise, omit_cmc34)
-    fr, mk = pose(geo, angles, task_wrist(tau, pronation))
-    frames["task"] = fr
     arm = arm_outputs(tau, pronation, angles)
-    task = _capture(f"{posture}.csv", mk, rate_hz, side, noise, omit_cmc34, arm)
-    if hand == "left":
-        frames = {c: {k: _MIRROR @ h @ _FLIP_Z for k, h in fr.items()} for c, fr in frames.items()}
+    captures, frames = _captures(
+        geo,
+        (angles, task_wrist(tau, pronation), arm),
+        rate_hz=rate_hz,
+        side="R" if hand == "right" else "L",
+        noise=(noise_rng, float(noise_mm)),
+        omit_cmc34=omit_cmc34,
+        task_source=f"{posture}.csv",
+    )
 
     reference_angles = {
         w: {k: float(v[0]) for k, v in static_angles(w, 1).items()} for w in ("ref1", "ref2")
@@ -225,7 +222,7 @@ def simulate_session(
     return SimulatedSession(
         ref1=captures["ref1"],
         ref2=captures["ref2"],
-        task=task,
+        task=captures["task"],
         true_angles=_arm_columns(arm) | angles,
         reference_angles=reference_angles,
         segment_frames=frames,
@@ -286,6 +283,36 @@ def _task_motion(
         for name, a in amplitudes.items():
             angles[name] = a * bump(tau, timing[name])
     return angles, bump(tau, pronation_timing)
+
+
+def _captures(
+    geo: dict[str, Any],
+    task: tuple[dict[str, np.ndarray], np.ndarray, dict[str, np.ndarray]],
+    *,
+    rate_hz: float,
+    side: str,
+    noise: tuple[np.random.Generator, float],
+    omit_cmc34: bool,
+    task_source: str,
+) -> tuple[dict[str, Capture], dict[str, dict[str, np.ndarray]]]:
+    """Ref1, Ref2 and the task as captures, and the true segment frames of each.
+
+    ``task`` is the task's hand angles, forearm path and Upper Limb outputs. Noise is drawn
+    for Ref1, then Ref2, then the task. A left hand (``side`` "L") has its markers and frames
+    mirrored through the lab plane x = 0, the frames' Z negated to stay proper rotations.
+    """
+    angles, wrist, outputs = task
+    frames, captures = {}, {}
+    for which in ("ref1", "ref2"):
+        fr, mk = pose(geo, static_angles(which, STATIC_FRAMES), static_wrist(which, STATIC_FRAMES))
+        frames[which] = fr
+        captures[which] = _capture(f"{which}.csv", mk, rate_hz, side, noise, omit_cmc34)
+    fr, mk = pose(geo, angles, wrist)
+    frames["task"] = fr
+    captures["task"] = _capture(task_source, mk, rate_hz, side, noise, omit_cmc34, outputs)
+    if side == "L":
+        frames = {c: {k: _MIRROR @ h @ _FLIP_Z for k, h in fr.items()} for c, fr in frames.items()}
+    return captures, frames
 
 
 def _arm_columns(arm: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

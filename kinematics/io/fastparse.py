@@ -18,14 +18,14 @@ threads parse into their rows of one array (the kernels release the GIL).
 Why not pyarrow's CSV reader: it is slower here. On the 60,000-frame benchmark export
 (55 MB, a Model Outputs and a Trajectories section, 1 % of the cells empty;
 ``benchmarks/bench_io.py``), ``pyarrow.csv.read_csv`` of the two sections' numeric rows,
-every column float64 and empty cells null, took 0.92 s where :func:`read_vicon_csv
-<kinematics.io.vicon_csv.read_vicon_csv>` read the whole file, headers and checks included,
-in 0.53 s (pandas' C parser: 0.82 s), on the same loaded 2-core machine. Parsing alone,
-section by section, pyarrow took 2.1 to 3.0 times as long as :func:`parse_rows` (block
-sizes of 1 to 16 MB, two threads each; 2.6 times with one thread each), and its columns
-still had to be copied into the ``(n_rows, n_cols)`` matrix the readers return (3.8 times
-in all). Keeping the reading speed within 10 % of this parser's is out of reach, so the
-parser stays.
+every column float64 and empty cells null, took 1.8 to 3.2 times as long as
+:func:`~kinematics.io.vicon_csv.read_vicon_csv` took to read the whole file, headers and
+checks included (three runs on a loaded 2-core machine: 0.92-1.22 s against 0.33-0.69 s).
+Parsing alone, section by section, pyarrow took 2.1 to 3.0 times as long as
+:func:`parse_rows` (block sizes of 1 to 16 MB, two threads each; 2.6 times with one thread
+each), and its columns would still have to be copied into the ``(n_rows, n_cols)`` matrix
+the readers return (3.8 times in all). Staying within 10 % of this parser's speed is out of
+reach, so the parser stays.
 """
 
 from __future__ import annotations
