@@ -5,14 +5,15 @@ part of the library, kept here with its contract.
 shapes and memory layouts: a ``(n,)`` time column, one ``(n, 3)`` array per marker, a
 column-major ``(n, 75)`` angle block and its bool fill flags. Its kernel reads every value
 where it lies, at an address computed from a table of the blocks' addresses and strides
-(:class:`BlockTable`), not through typed array arguments. A varying number of blocks of
-mixed types can only become one typed argument by first copying them side by side into one
-array. Written that way (the blocks of each piece copied side by side into one row-major
-float64 buffer, the kernel reading that buffer as a typed argument), the same tables took
-1.24-1.45 times as long for the ``.trc`` (31 blocks), 1.24-1.50 for the ``_angles.csv`` and
-0.99-1.18 for the ``.mot``, best of 5 to 9 runs in one process against this layout (the
-copy alone cost about a third of the ``.trc``'s time); ``benchmarks/bench_write.py``
-showed the same.
+(:class:`BlockTable`), not through typed array arguments. As a tuple of arrays, the blocks
+would make numba compile the kernel anew for every number and mix of blocks (a ``.trc`` has
+one block per marker, and marker sets differ); as one typed array, they must first be copied
+side by side. A variant written that way (each piece's blocks copied into one row-major float64
+buffer, which the kernel took as a typed argument; not kept) was measured against this one
+on the same tables in one process, best of 7 to 9 calls, seven times on a loaded 2-core
+machine: the ``.trc`` (31 blocks) took 1.03-1.45 times as long (1.24 or more in six runs),
+the ``_angles.csv`` 0.92-1.50 and the ``.mot`` 0.81-1.18. The copy alone cost about a third
+of the ``.trc``'s time. Hence the addresses.
 
 Lifetime contract
 -----------------
