@@ -1,13 +1,18 @@
 /* The upload form: rows of task files (a Django formset, one row per file) are added by
  * cloning the empty row the server rendered, and the new-subject fields show only when
- * "new subject" is chosen; the script sends the form itself to show a progress bar. Without
- * JavaScript the form still works with the rows shown. */
-"use strict";
+ * "new subject" is chosen. The script sends the form itself to show a progress bar, and
+ * shows the problems the server answers (JSON, as the API lists them) next to the inputs
+ * they concern, with the chosen files kept. Without JavaScript the form still works with
+ * the rows shown, and the server answers a refusal with the form and its problems marked. */
 
-(function () {
-  const form = document.getElementById("upload-form");
-  if (!form) return;
+const form = document.getElementById("upload-form");
+if (form) {
+  setUpRows(form);
+  setUpSubject(form);
+  setUpSending(form);
+}
 
+function setUpRows(form) {
   const rows = document.getElementById("task-rows");
   const template = document.getElementById("task-row-template");
   const total = form.querySelector("input[name$='-TOTAL_FORMS']");
@@ -29,30 +34,86 @@
     if (del) del.checked = true;
     row.hidden = true;
   });
+}
 
+function setUpSubject(form) {
   const choice = form.querySelector("select[name='subject']");
   const fresh = document.getElementById("new-subject");
-  function toggle() {
+  if (!choice || !fresh) return;
+  const toggle = () => {
     fresh.hidden = choice.value !== "";
-  }
-  if (choice && fresh) {
-    choice.addEventListener("change", toggle);
-    toggle();
-  }
+  };
+  choice.addEventListener("change", toggle);
+  toggle();
+}
 
+function errorList(field, messages) {
+  const ul = document.createElement("ul");
+  ul.className = "errorlist";
+  if (field) ul.dataset.field = field;
+  for (const text of messages) {
+    const li = document.createElement("li");
+    li.textContent = text;
+    ul.append(li);
+  }
+  return ul;
+}
+
+/* Remove the problems shown by an earlier answer (the server's or this script's). */
+function clearProblems(form) {
+  for (const el of form.querySelectorAll(".errorlist")) el.remove();
+  for (const el of form.querySelectorAll(".has-errors")) el.classList.remove("has-errors");
+  const box = document.getElementById("form-problems");
+  box.querySelector(".errorlist-general").replaceChildren();
+}
+
+/* Each problem next to its input (`field` is the input's name), its task row (the row's
+ * prefix) or, for the form as a whole, in the box above the form. */
+function showProblems(form, problems) {
+  clearProblems(form);
+  const byField = new Map();
+  for (const p of problems) {
+    if (!byField.has(p.field)) byField.set(p.field, []);
+    byField.get(p.field).push(p.message);
+  }
+  const general = [];
+  for (const [field, messages] of byField) {
+    const input = field && form.querySelector(`[name="${CSS.escape(field)}"]`);
+    const row = field && form.querySelector(`[data-row="${CSS.escape(field)}"]`);
+    const place = input ? input.closest(".field") : row;
+    if (!place) {
+      general.push(...messages);
+      continue;
+    }
+    place.classList.add("has-errors");
+    place.append(errorList(input ? field : "", messages));
+    const taskRow = place.closest(".task-row");
+    if (taskRow) taskRow.classList.add("has-errors");
+  }
+  const box = document.getElementById("form-problems");
+  box.querySelector(".errorlist-general").replaceChildren(
+    ...general.map((text) => Object.assign(document.createElement("li"), { textContent: text })),
+  );
+  box.querySelector(".lead-resubmit").hidden = true;
+  box.querySelector(".lead-kept").hidden = false;
+  box.hidden = false;
+  box.scrollIntoView({ block: "start" });
+}
+
+function amounts(sent, total) {
+  const unit = total >= 1e6 ? 1e6 : 1e3;
+  const digits = total / unit >= 10 ? 0 : 1;
+  const n = (bytes) => (bytes / unit).toFixed(digits);
+  return `${n(sent)} of ${n(total)} ${unit === 1e6 ? "MB" : "kB"}`;
+}
+
+function setUpSending(form) {
   // The form is sent with XMLHttpRequest only to show how far the upload is (a session can
-  // be hundreds of MB); what the server answers is then shown as the browser would show it.
+  // be hundreds of MB).
   const button = form.querySelector("button[type=submit]");
   const label = button.textContent;
   const bar = document.getElementById("upload-bar");
   const status = document.getElementById("upload-status");
-
-  function amounts(sent, total) {
-    const unit = total >= 1e6 ? 1e6 : 1e3;
-    const digits = total / unit >= 10 ? 0 : 1;
-    const n = (bytes) => (bytes / unit).toFixed(digits);
-    return `${n(sent)} of ${n(total)} ${unit === 1e6 ? "MB" : "kB"}`;
-  }
 
   function show(text, isError) {
     status.textContent = text;
@@ -64,6 +125,29 @@
     button.disabled = false;
     button.textContent = label;
     show(text, true);
+  }
+
+  function refused(xhr) {
+    let body = null;
+    if ((xhr.getResponseHeader("Content-Type") || "").startsWith("application/json")) {
+      try {
+        body = JSON.parse(xhr.responseText);
+      } catch (err) {
+        body = null;
+      }
+    }
+    if (!body || !Array.isArray(body.problems)) {
+      failed(
+        `The server did not take the upload (${xhr.status} ${xhr.statusText}). ` +
+          "Your files are still chosen.",
+      );
+      return;
+    }
+    showProblems(form, body.problems);
+    failed(
+      "Nothing was stored or queued: " + body.detail +
+        " Your files are still chosen: fix what is marked and press the button again.",
+    );
   }
 
   form.addEventListener("submit", (ev) => {
@@ -107,18 +191,7 @@
         window.location.assign(xhr.responseURL);
         return;
       }
-      const type = xhr.getResponseHeader("Content-Type") || "";
-      if (type.startsWith("text/html")) {
-        // The form with its problems marked, as the normal submission would have shown it.
-        document.open();
-        document.write(xhr.responseText);
-        document.close();
-        return;
-      }
-      failed(
-        `The server did not take the upload (${xhr.status} ${xhr.statusText}). ` +
-          "Your files are still chosen.",
-      );
+      refused(xhr);
     });
     xhr.addEventListener("error", () => {
       // Once every byte was sent the server may have stored the session before the
@@ -140,6 +213,7 @@
     });
     xhr.open("POST", url);
     xhr.setRequestHeader("X-Requested-With", "XMLHttpRequest");
+    xhr.setRequestHeader("Accept", "application/json");
     xhr.send(new FormData(form));
   });
-})();
+}

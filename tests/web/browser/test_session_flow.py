@@ -112,7 +112,9 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
         ".filter(s => s.type === 'rect').map(s => s.yref)"
     )
     assert shaded == ["y4 domain"], shaded  # one run, in the index row (4th group)
-    first_curve_ms = page.evaluate("() => window.UJI_TIMING.firstCurve")
+    first_curve_ms = page.evaluate(
+        "() => performance.getEntriesByName('uji:firstCurve')[0].startTime"
+    )
     assert first_curve_ms > 0
     page.screenshot(path=str(artifacts / "5-trial-curves.png"), full_page=False)
 

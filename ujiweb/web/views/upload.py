@@ -1,21 +1,25 @@
 """Upload a session in one form: subject, Ref1, Ref2 and the task files with their labels.
 
 The studies service reads every file with the kinematics readers and checks the session
-before storing or queuing anything; its problems are shown per file on the form.
+before storing or queuing anything; its problems are shown per file on the form. The page's
+script sends the form itself (to show the upload's progress) and asks for JSON: a refusal is
+then answered as the API answers one, ``{"detail", "problems": [{"field", "file",
+"message"}]}``, with ``field`` the name of the form's input (``ref1``, ``tasks-0-file``) or
+``""`` for the form as a whole, and the script shows each problem next to its input.
 """
 
 from __future__ import annotations
 
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required
-from django.http import HttpResponse
+from django.http import HttpResponse, JsonResponse
 from django.shortcuts import redirect, render
 from django.urls import reverse
 from django.views.decorators.http import require_http_methods
 
 from ujiweb.studies import services
 from ujiweb.web import queries
-from ujiweb.web.forms import SessionUploadForm, TaskFormSet, attach_problems
+from ujiweb.web.forms import SessionUploadForm, TaskFormSet, attach_problems, form_problems
 
 
 @require_http_methods(["GET", "POST"])
@@ -59,6 +63,14 @@ def upload(request):
                 # and the message above shown there instead.
                 return HttpResponse(status=201, headers={"Location": url})
             return redirect(url)
-    return render(
-        request, "web/upload.html", {"form": form, "tasks": tasks, "rejected": True}, status=status
-    )
+    if "application/json" in request.headers.get("Accept", ""):
+        problems = form_problems(form, tasks, request.FILES)
+        return JsonResponse({"detail": _detail(problems), "problems": problems}, status=status)
+    context = {"form": form, "tasks": tasks, "rejected": True}
+    return render(request, "web/upload.html", context, status=status)
+
+
+def _detail(problems: list[dict]) -> str:
+    if len(problems) == 1:
+        return problems[0]["message"]
+    return f"{len(problems)} problems were found; nothing was stored or queued."

@@ -8,22 +8,20 @@
  * trial, more than the HTTP cache keeps per entry. The newest CACHE_ENTRIES are kept, and
  * logging out empties the cache (static/js/site.js).
  *
- * Loaded in the page's <head> with data-prefetch="URL", it starts that download at once,
- * while the large plotting library is still loading; UJI.fetchUjib(URL) then returns it. */
-"use strict";
+ * A module is evaluated once per page, so a download started by prefetch.js is the one
+ * fetchUjib returns later to the page's other modules. */
 
-window.UJI = window.UJI || {};
+export const CACHE = "uji-results-v1";
+export const CACHE_ENTRIES = 12;
 
-UJI.CACHE = "uji-results-v1";
-UJI.CACHE_ENTRIES = 12;
-
-UJI.readUjib = function (buffer) {
+/* The header and a float32 view of the payload of one response body. */
+export function readUjib(buffer) {
   const n = new DataView(buffer).getUint32(0, true);
   const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, n)));
   const start = 4 + n + ((4 - ((4 + n) % 4)) % 4);
   const count = header.shape.reduce((a, b) => a * b, 1);
-  return { header: header, data: new Float32Array(buffer, start, count) };
-};
+  return { header, data: new Float32Array(buffer, start, count) };
+}
 
 function network(url) {
   return fetch(url, { credentials: "same-origin" });
@@ -31,7 +29,7 @@ function network(url) {
 
 async function trim(cache) {
   const keys = await cache.keys();
-  for (const key of keys.slice(0, Math.max(0, keys.length - UJI.CACHE_ENTRIES))) {
+  for (const key of keys.slice(0, Math.max(0, keys.length - CACHE_ENTRIES))) {
     await cache.delete(key);
   }
 }
@@ -41,7 +39,7 @@ async function cachedResponse(url) {
   if (!window.caches) return network(url); // not a secure context (plain http)
   let cache;
   try {
-    cache = await caches.open(UJI.CACHE);
+    cache = await caches.open(CACHE);
     const hit = await cache.match(url);
     if (hit) return hit;
   } catch (err) {
@@ -56,21 +54,18 @@ async function cachedResponse(url) {
 
 const started = new Map();
 
-UJI.fetchUjib = function (url) {
+/* The decoded response of url, downloaded once per page however often it is asked for. */
+export function fetchUjib(url) {
   if (!started.has(url)) {
     started.set(url, (async () => {
       const response = await cachedResponse(url);
       if (!response.ok) {
         throw new Error(url + ": the server answered " + response.status);
       }
-      return UJI.readUjib(await response.arrayBuffer());
+      return readUjib(await response.arrayBuffer());
     })());
   }
   const pending = started.get(url);
   pending.catch(() => started.delete(url)); // a failed download may be tried again
   return pending;
-};
-
-if (document.currentScript && document.currentScript.dataset.prefetch) {
-  UJI.fetchUjib(document.currentScript.dataset.prefetch).catch(() => {});
 }

@@ -1,0 +1,20 @@
+/* The trial page: angle curves by group (curves.js), the repetitions of the same task with
+ * their mean and SD (repetitions.js), and a 3D marker view (view3d.js), all read from the
+ * server's binary responses (ujib.js).
+ *
+ * The page carries a small JSON (#trial-meta): the angle dictionary's groups and labels,
+ * the URLs of the binary data and the repetitions of the same task. The angle table comes
+ * in one float32 response at full resolution; its download starts in the page head
+ * (prefetch.js). The repetitions and the marker positions for the 3D view are fetched when
+ * their section comes near. */
+import { whenNear } from "./common.js";
+import { drawCurves } from "./curves.js";
+import { setUpRepetitions } from "./repetitions.js";
+import { setUpView3d } from "./view3d.js";
+
+const meta = JSON.parse(document.getElementById("trial-meta").textContent);
+
+drawCurves(meta).then((curves) => {
+  whenNear(document.getElementById("repetitions"), () => setUpRepetitions(meta));
+  whenNear(document.getElementById("view3d"), () => setUpView3d(meta, curves));
+});
