@@ -8,14 +8,20 @@ come back per file and are attached here to the field they concern.
 from __future__ import annotations
 
 from django import forms
+from django.core.exceptions import NON_FIELD_ERRORS
 from django.utils import timezone
 
 from kinematics.markers import builtin_profiles
 from kinematics.options import OPTIONS, Option, ProcessOptions
-from ujiweb.studies.models import FEIX_CHOICES, Handedness, Sex, Subject
+from ujiweb.studies.models import FEIX_CHOICES, Handedness, Session, Sex, Subject
 from ujiweb.studies.services import Refused, SubjectSpec, TrialUpload
 
 NEW_SUBJECT = ""
+
+
+class SubjectChoice(forms.ModelChoiceField):
+    def label_from_instance(self, obj: Subject) -> str:
+        return f"{obj.code} ({obj.lab.name})"
 
 
 def _option_field(option: Option) -> forms.Field:
@@ -38,9 +44,29 @@ ProcessOptionsForm = type(
 )
 
 
-class SubjectChoice(forms.ModelChoiceField):
-    def label_from_instance(self, obj: Subject) -> str:
-        return f"{obj.code} ({obj.lab.name})"
+def _profile_choices() -> list[tuple[str, str]]:
+    return [("", "Default (canonical names)")] + [(name, name) for name in builtin_profiles()]
+
+
+class RerunForm(ProcessOptionsForm):
+    """Process a session again, with its options as they are or changed."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fields["profile"].choices = _profile_choices()
+
+    def options(self) -> ProcessOptions:
+        return ProcessOptions.from_values(self.cleaned_data)
+
+    @classmethod
+    def of(cls, session: Session, data=None) -> RerunForm:
+        initial = session.process_options().values()
+        initial["profile"] = initial["profile"] or ""
+        return cls(data, initial=initial, prefix="rerun")
+
+    def sent_options(self) -> bool:
+        """Whether the submission carried options (a form without them keeps the session's)."""
+        return any(self.add_prefix(name) in self.data for name in self.fields)
 
 
 class SessionUploadForm(ProcessOptionsForm):
@@ -79,9 +105,7 @@ class SessionUploadForm(ProcessOptionsForm):
         super().__init__(*args, **kwargs)
         self.fields["lab"].queryset = labs
         self.fields["subject"].queryset = subjects
-        self.fields["profile"].choices = [("", "Default (canonical names)")] + [
-            (name, name) for name in builtin_profiles()
-        ]
+        self.fields["profile"].choices = _profile_choices()
         if len(labs) == 1:
             self.fields["lab"].initial = labs[0]
 
@@ -108,8 +132,9 @@ class SessionUploadForm(ProcessOptionsForm):
         return ProcessOptions.from_values(self.cleaned_data)
 
 
-class TaskForm(forms.Form):
-    file = forms.FileField(label="Task file")
+class TrialLabelsForm(forms.Form):
+    """What a trial is: its task label, grasp type, object and repetition."""
+
     label = forms.CharField(
         max_length=200, required=False, label="Task", help_text="Empty: the file name."
     )
@@ -122,6 +147,35 @@ class TaskForm(forms.Form):
     )
     object_name = forms.CharField(max_length=200, required=False, label="Object")
     repetition = forms.IntegerField(min_value=1, initial=1, label="Repetition")
+
+    def changes(self) -> dict:
+        """The labels as ``update_trial`` takes them."""
+        d = self.cleaned_data
+        return {
+            "label": d["label"].strip(),
+            "grasp_type": d["grasp_type"],
+            "object_name": d["object_name"].strip(),
+            "repetition": d["repetition"],
+        }
+
+
+class TrialEditForm(TrialLabelsForm):
+    """A stored trial's labels (a stored trial keeps a label: no default from its file)."""
+
+    label = forms.CharField(max_length=200, label="Task")
+
+    @classmethod
+    def of(cls, trial, data=None) -> TrialEditForm:
+        initial = {name: getattr(trial, name) for name in cls.base_fields}
+        return cls(data, initial=initial, prefix="labels")
+
+
+class TaskForm(TrialLabelsForm):
+    """A task file and its labels: a row of the upload form, or a task added to a session."""
+
+    file = forms.FileField(label="Task file")
+
+    field_order = ["file", "label", "grasp_type", "object_name", "repetition"]
 
     def upload(self) -> TrialUpload:
         d = self.cleaned_data
@@ -171,6 +225,32 @@ def attach_problems(form: forms.Form, tasks: BaseTaskFormSet, error: Refused) ->
             form.add_error(field, p.message)
         else:
             form.add_error(None, p.message)
+
+
+def form_problems(form: forms.Form, tasks: BaseTaskFormSet, files) -> list[dict]:
+    """Every error of the bound upload form and its task rows, as the API lists problems.
+
+    ``field`` is the HTML name of the input concerned (``ref1``, ``tasks-0-file``), the row's
+    prefix (``tasks-0``) for a row as a whole, or ``""`` for the form; ``file`` is the name of
+    the file chosen for a file input.
+    """
+
+    def rows(f: forms.Form, whole: str) -> list[dict]:
+        out = []
+        for name, messages in f.errors.items():
+            field = whole if name == NON_FIELD_ERRORS else f[name].html_name
+            chosen = files.get(field) if field else None
+            for message in messages:
+                out.append(
+                    {"field": field, "file": chosen.name if chosen else "", "message": message}
+                )
+        return out
+
+    problems = rows(form, "")
+    for row in tasks.forms:
+        problems += rows(row, row.prefix)
+    problems += [{"field": "", "file": "", "message": m} for m in tasks.non_form_errors()]
+    return problems
 
 
 class ReplaceFileForm(forms.Form):

@@ -192,6 +192,7 @@ class TrialPage:
     summaries: list[AngleSummary]
     repetitions: list[TrialRow]  # trials of the session with the same task, this one included
     is_member: bool = True  # of the owning lab; False: read through sharing
+    can_contribute: bool = False  # edit the labels
 
 
 def _same_task(t: Trial, other: Trial) -> bool:
@@ -219,6 +220,7 @@ def trial_page(user, trial: Trial) -> TrialPage:
         summaries=summaries,
         repetitions=repetitions,
         is_member=labs.role_in(user, trial.session.subject.lab) is not None,
+        can_contribute=trial.session.subject.lab in labs.labs_for(user, Action.CONTRIBUTE),
     )
 
 

@@ -22,6 +22,7 @@ urlpatterns = [
     path("sessions/<uuid:session_id>/", sessions.session_detail, name="session"),
     path("sessions/<uuid:session_id>/status.json", sessions.session_status, name="session-status"),
     path("sessions/<uuid:session_id>/rerun/", sessions.session_rerun, name="session-rerun"),
+    path("sessions/<uuid:session_id>/tasks/", sessions.session_add_task, name="session-add-task"),
     path(
         "sessions/<uuid:session_id>/replace/",
         sessions.session_replace_file,
@@ -30,6 +31,12 @@ urlpatterns = [
     path("sessions/<uuid:session_id>/sharing/", manage.session_sharing, name="session-sharing"),
     path("sessions/<uuid:session_id>/delete/", manage.session_delete, name="session-delete"),
     path("trials/<uuid:trial_id>/", trials.trial_detail, name="trial"),
+    path("trials/<uuid:trial_id>/labels/", trials.trial_edit, name="trial-edit"),
+    path(
+        "results/<uuid:result_id>/summary.csv",
+        trials.trial_summary_csv,
+        name="trial-summary-csv",
+    ),
     path("results/<uuid:result_id>/angles.bin", trials.trial_angles, name="trial-angles"),
     path("results/<uuid:result_id>/markers.bin", trials.trial_markers, name="trial-markers"),
     path(

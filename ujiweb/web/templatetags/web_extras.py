@@ -7,6 +7,7 @@ from django.utils.html import format_html, format_html_join
 from django.utils.safestring import SafeString, mark_safe
 
 from ujiweb.studies.models import FEIX_GRASPS
+from ujiweb.web import qc_words
 
 register = template.Library()
 
@@ -129,3 +130,42 @@ def duration_s(n_frames: int | None, rate_hz: float | None) -> str:
 def with_gaps(marker_rows: list[dict] | None) -> int:
     """How many markers of a trial's QC missed at least one frame."""
     return sum(1 for m in marker_rows or [] if m.get("missing_frames"))
+
+
+@register.filter
+def reference_qc(report: dict | None) -> list[qc_words.Line]:
+    """The reference QC of a run's report in words and units (:mod:`ujiweb.web.qc_words`)."""
+    return qc_words.reference_lines(report)
+
+
+@register.inclusion_tag("web/_crumbs.html")
+def crumbs(
+    *,
+    lab=None,
+    subject=None,
+    session=None,
+    member: bool = False,
+    members: bool = False,
+    here: str = "",
+    all_labs: bool = False,
+) -> dict:
+    """The trail above a page's title: ``{% crumbs session=s member=page.is_member %}``.
+
+    The subject and the lab come from ``session`` (or the lab from ``subject``) when given.
+    The lab is a link for its members (``member``), else named as shared with the reader;
+    ``members`` adds the lab's members page, ``here`` the page itself, ``all_labs`` the
+    dashboard.
+    """
+    if session is not None:
+        subject = session.subject
+    if subject is not None:
+        lab = subject.lab
+    return {
+        "lab": lab,
+        "subject": subject,
+        "session": session,
+        "member": member,
+        "members": members,
+        "here": here,
+        "all_labs": all_labs,
+    }

@@ -1,4 +1,5 @@
-"""The session page, its run status (polled by the progress bar), re-runs and file replacement."""
+"""The session page, its run status (polled by the progress bar), re-runs (with the session's
+options or changed ones), replacing a file and adding a task file."""
 
 from __future__ import annotations
 
@@ -14,12 +15,18 @@ from ujiweb.processing import services as processing
 from ujiweb.studies import selectors as studies
 from ujiweb.studies import services
 from ujiweb.web import queries
-from ujiweb.web.forms import ReplaceFileForm
+from ujiweb.web.forms import ReplaceFileForm, RerunForm, TaskForm
 
 
-def _render(request, page, replace_form=None, status=200):
-    form = replace_form or ReplaceFileForm(trials=[row.trial for row in page.trials])
-    return render(request, "web/session.html", {"page": page, "replace_form": form}, status=status)
+def _render(request, page, status=200, **forms):
+    context = {
+        "page": page,
+        "replace_form": ReplaceFileForm(trials=[row.trial for row in page.trials]),
+        "rerun_form": RerunForm.of(page.session),
+        "task_form": TaskForm(prefix="add"),
+    }
+    context.update(forms)
+    return render(request, "web/session.html", context, status=status)
 
 
 @require_GET
@@ -41,13 +48,44 @@ def session_status(request, session_id):
 @login_required
 def session_rerun(request, session_id):
     session = studies.session_by_id(request.user, session_id, Action.CONTRIBUTE)
+    form = RerunForm.of(session, request.POST)
+    # A form without options (an older page, a script) re-runs with the session's own.
+    if form.sent_options() and not form.is_valid():
+        page = queries.session_page(request.user, session)
+        return _render(request, page, status=422, rerun_form=form)
+    options = form.options() if form.sent_options() else None
     try:
-        services.reprocess_session(user=request.user, session=session)
+        services.reprocess_session(user=request.user, session=session, options=options)
     except processing.RunInProgress as busy:
         messages.error(request, str(busy))
+    except services.Refused as rejected:
+        for problem in rejected.problems:
+            form.add_error(None, problem.message)
+        page = queries.session_page(request.user, session)
+        return _render(request, page, status=422, rerun_form=form)
     else:
         messages.success(request, "The session is queued again.")
     return redirect("web:session", session_id=session.public_id)
+
+
+@require_POST
+@login_required
+def session_add_task(request, session_id):
+    session = studies.session_by_id(request.user, session_id, Action.CONTRIBUTE)
+    form = TaskForm(request.POST, request.FILES, prefix="add")
+    if form.is_valid():
+        try:
+            services.add_trial(user=request.user, session=session, upload=form.upload())
+        except services.Refused as rejected:
+            for problem in rejected.problems:
+                form.add_error("file", problem.message)
+        except processing.RunInProgress as busy:
+            form.add_error(None, str(busy))
+        else:
+            messages.success(request, "The task was added and the session is queued again.")
+            return redirect("web:session", session_id=session.public_id)
+    page = queries.session_page(request.user, session)
+    return _render(request, page, status=422, task_form=form)
 
 
 @require_POST
@@ -74,4 +112,4 @@ def session_replace_file(request, session_id):
             messages.success(request, "The file was replaced and the session is queued again.")
             return redirect("web:session", session_id=session.public_id)
     page = queries.session_page(request.user, session)
-    return _render(request, page, replace_form=form, status=422)
+    return _render(request, page, status=422, replace_form=form)

@@ -1,16 +1,21 @@
-"""The trial page and the binary responses its script fetches (angles, markers, repetitions)."""
+"""The trial page, its label form, its summary table as CSV, and the binary responses its
+script fetches (angles, markers, repetitions)."""
 
 from __future__ import annotations
 
+from django.contrib import messages
 from django.contrib.auth.decorators import login_required
 from django.http import HttpResponse, HttpResponseBadRequest
-from django.shortcuts import render
+from django.shortcuts import redirect, render
 from django.urls import reverse
-from django.views.decorators.http import require_GET
+from django.views.decorators.http import require_GET, require_POST
 
+from ujiweb.access.policy import Action
 from ujiweb.processing import selectors as processing
 from ujiweb.studies import selectors as studies
-from ujiweb.web import angle_meta, encoding, queries
+from ujiweb.studies import services
+from ujiweb.web import angle_meta, encoding, queries, summary_table
+from ujiweb.web.forms import TrialEditForm
 
 #: The 3D view loads at most this many frames (a 10-min 100 Hz trial: every 20th frame).
 MAX_FRAMES_3D = 3000
@@ -45,21 +50,50 @@ def _script_meta(page: queries.TrialPage) -> dict | None:
     }
 
 
+def _render(request, trial, edit_form=None, status=200):
+    page = queries.trial_page(request.user, trial)
+    context = {
+        "page": page,
+        "meta": _script_meta(page),
+        "angle_names": angle_meta.by_name(),
+        "default_angle": angle_meta.default_angle(),
+        "edit_form": edit_form or TrialEditForm.of(trial),
+    }
+    return render(request, "web/trial.html", context, status=status)
+
+
 @require_GET
 @login_required
 def trial_detail(request, trial_id):
-    trial = studies.trial_by_id(request.user, trial_id)
-    page = queries.trial_page(request.user, trial)
-    return render(
-        request,
-        "web/trial.html",
-        {
-            "page": page,
-            "meta": _script_meta(page),
-            "angle_names": angle_meta.by_name(),
-            "default_angle": angle_meta.default_angle(),
-        },
-    )
+    return _render(request, studies.trial_by_id(request.user, trial_id))
+
+
+@require_POST
+@login_required
+def trial_edit(request, trial_id):
+    trial = studies.trial_by_id(request.user, trial_id, Action.CONTRIBUTE)
+    form = TrialEditForm.of(trial, request.POST)
+    if form.is_valid():
+        try:
+            services.update_trial(user=request.user, trial=trial, **form.changes())
+        except services.Refused as rejected:
+            for problem in rejected.problems:
+                form.add_error(None, problem.message)
+        else:
+            messages.success(request, "The trial's labels were saved.")
+            return redirect("web:trial", trial_id=trial.public_id)
+    trial.refresh_from_db()
+    return _render(request, trial, edit_form=form, status=422)
+
+
+@require_GET
+@login_required
+def trial_summary_csv(request, result_id):
+    result = processing.result_by_id(request.user, result_id)
+    body = summary_table.csv_text(processing.summaries_of(request.user, result))
+    response = HttpResponse(body, content_type="text/csv; charset=utf-8")
+    response["Content-Disposition"] = f'attachment; filename="{result.name}_summary.csv"'
+    return response
 
 
 def _binary(body: bytes) -> HttpResponse:
