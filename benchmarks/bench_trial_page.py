@@ -9,7 +9,7 @@ prints, without asserting anything:
 - bytes transferred per resource (HTML, plotly.js, scripts, the float32 angle table, the
   3D view's markers) and in all, from the browser's Resource Timing ``transferSize``;
 - time to first curve: from the start of navigation to every group of curves drawn (the
-  ``uji:firstCurve`` mark of static/js/trial.js; all groups are one figure, so the first
+  ``uji:firstCurve`` mark of static/js/trial/curves.js; all groups are one figure, so the first
   curve and the last appear together);
 - the time the server takes to build the angle response, measured in-process.
 
@@ -169,7 +169,7 @@ def visit(page, url: str) -> dict:
 
 
 def short(path: str) -> str:
-    """``/static/js/trial.7949bc65bf7f.js`` -> ``trial.js``; data URLs by their last part."""
+    """``/static/js/trial/main.7949bc65bf7f.js`` -> ``main.js``; data URLs by their last part."""
     parts = path.rsplit("/", 1)[-1].split(".")
     if len(parts) >= 3 and len(parts[-2]) == 12:  # a hashed static name
         del parts[-2]

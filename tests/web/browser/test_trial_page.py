@@ -99,7 +99,9 @@ SCENE = """() => {
 }"""
 
 
-def test_the_3d_view_is_framed_on_the_hand_and_follows_it(page, live_server, processed, log_in):
+def test_the_3d_view_is_framed_on_the_hand_and_follows_it(
+    page, live_server, processed, artifacts, log_in
+):
     _open_trial(page, live_server.url, processed, log_in)
     page.locator("#view3d").scroll_into_view_if_needed()
     page.wait_for_selector("#plot-3d[data-frames]")
@@ -115,6 +117,7 @@ def test_the_3d_view_is_framed_on_the_hand_and_follows_it(page, live_server, pro
             arg=frame,
         )
         scene = page.evaluate(SCENE)
+        page.locator("#view3d").screenshot(path=str(artifacts / f"frame-{frame}.png"))
         sizes = [hi - lo for lo, hi in scene["ranges"]]
         # A cube about as large as a hand (a hand is about 20 cm long), not the volume of
         # the whole capture, holding every marker of the frame.
@@ -132,6 +135,9 @@ def test_the_trial_page_fits_a_420_pixel_wide_screen(
     _open_trial(page, live_server.url, processed, log_in)
     page.locator("#view3d").scroll_into_view_if_needed()
     page.wait_for_selector("#plot-3d[data-frames]")
+    page.locator("#view3d").screenshot(path=str(artifacts / "view3d-420.png"))
+    page.locator("#curves").scroll_into_view_if_needed()
+    page.screenshot(path=str(artifacts / "curves-420.png"))
     page.locator("#summaries").scroll_into_view_if_needed()
     page.screenshot(path=str(artifacts / "trial-420.png"), full_page=True)
     width = page.evaluate("() => document.documentElement.scrollWidth")
