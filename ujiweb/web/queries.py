@@ -220,7 +220,7 @@ def trial_page(user, trial: Trial) -> TrialPage:
         summaries=summaries,
         repetitions=repetitions,
         is_member=labs.role_in(user, trial.session.subject.lab) is not None,
-        can_contribute=trial.session.subject.lab in labs.labs_for(user, Action.CONTRIBUTE),
+        can_contribute=trial.session.subject.lab in labs.labs_allowing(user, Action.CONTRIBUTE),
     )
 
 
