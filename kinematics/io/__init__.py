@@ -8,6 +8,8 @@ the ``name`` given for it), the line and what was expected and found.
 
 - :func:`read_capture` picks the reader: :func:`~kinematics.io.vicon_csv.read_vicon_csv`
   (Vicon Nexus CSV), :func:`~kinematics.io.c3d.read_c3d`, :func:`~kinematics.io.trc.read_trc`;
+- :func:`read_untrusted` does the same for a file from someone else, C3D files in a child
+  process within limits (:mod:`kinematics.io.bounded`);
 - writers: :func:`~kinematics.io.mot.write_mot`, :func:`~kinematics.io.trc.write_trc`,
   :func:`~kinematics.io.angles_csv.write_angles_csv`,
   :func:`~kinematics.io.vicon_csv_writer.write_vicon_csv`; :func:`~kinematics.io.mot.read_mot`;
@@ -16,12 +18,14 @@ the ``name`` given for it), the line and what was expected and found.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
 from kinematics.io._common import PathLike, read_head, source_name
 from kinematics.io.angles_csv import write_angles_csv
+from kinematics.io.bounded import ReadLimits, read_capture_bounded
 from kinematics.io.c3d import read_c3d
 from kinematics.io.mot import read_mot, write_mot
 from kinematics.io.trc import read_trc, write_trc
@@ -29,8 +33,11 @@ from kinematics.io.vicon_csv import read_vicon_csv
 from kinematics.io.vicon_csv_writer import write_vicon_csv
 
 __all__ = [
+    "ReadLimits",
     "read_c3d",
     "read_capture",
+    "read_capture_bounded",
+    "read_untrusted",
     "read_mot",
     "read_trc",
     "read_vicon_csv",
@@ -71,6 +78,31 @@ def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
     KinematicsInputError
         A file of none of these formats, or any problem the reader finds.
     """
+    return _reader_of(path, name)(path, name=name)
+
+
+def read_untrusted(
+    path: PathLike, *, name: str | None = None, limits: ReadLimits | None = None
+) -> Capture:
+    """:func:`read_capture` for a file from someone else: a server's uploads.
+
+    C3D files are read by ezc3d, native code that a damaged file can make allocate without
+    bound or crash, so they are read in a child process within ``limits``
+    (:func:`~kinematics.io.bounded.read_capture_bounded`). Vicon CSV and TRC files are parsed
+    by this library's own code, whose failures are exceptions, and are read in this process
+    (starting a child costs about a second).
+
+    Raises
+    ------
+    KinematicsInputError
+        As :func:`read_capture`, and for a C3D file that crashes its reader or passes a limit.
+    """
+    if _reader_of(path, name) is read_c3d:
+        return read_capture_bounded(path, name=name, limits=limits)
+    return read_capture(path, name=name)
+
+
+def _reader_of(path: PathLike, name: str | None) -> Callable[..., Capture]:
     source = source_name(path, name)
     readers = {".csv": read_vicon_csv, ".c3d": read_c3d, ".trc": read_trc}
     reader = readers.get(Path(source).suffix.lower()) or readers.get(Path(path).suffix.lower())
@@ -95,4 +127,4 @@ def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
                 f"{source}: expected a Vicon Nexus CSV (.csv), C3D (.c3d) or TRC (.trc) file, "
                 f"found {suffix!r} and contents of none of these formats"
             )
-    return reader(path, name=name)
+    return reader

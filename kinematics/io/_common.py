@@ -52,9 +52,26 @@ def channel(label: str, units: str, values: np.ndarray) -> Channel:
     return Channel(label=label, name=name, subject=subject, units=units, values=values)
 
 
+#: Spellings of length units seen in real files, by the unit they mean. Older C3D writers
+#: cut "meters" to four characters (``mete``); text fields may be padded with spaces or NULs.
+_LENGTH_UNITS = {
+    "mm": ("mm", "millimeter", "millimeters", "millimetre", "millimetres"),
+    "cm": ("cm", "centimeter", "centimeters", "centimetre", "centimetres"),
+    "m": ("m", "mete", "meter", "meters", "metre", "metres"),
+}
+_LENGTH_SPELLINGS = {s: unit for unit, spellings in _LENGTH_UNITS.items() for s in spellings}
+_TO_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+
+
+def length_unit(text: str) -> str | None:
+    """``"mm"``, ``"cm"`` or ``"m"`` for any spelling of them (any case, padded); else None."""
+    return _LENGTH_SPELLINGS.get(text.strip(" \t\0").lower())
+
+
 def unit_scale(unit: str) -> float | None:
     """Factor from a length unit to millimetres; None when the unit is not a length."""
-    return {"mm": 1.0, "m": 1000.0, "cm": 10.0}.get(unit.strip().lower())
+    canonical = length_unit(unit)
+    return _TO_MM[canonical] if canonical else None
 
 
 def looks_binary(head: bytes) -> bool:

@@ -91,5 +91,8 @@ def test_it_refuses_a_file_that_is_not_a_c3d(tmp_path: Path) -> None:
 def test_it_refuses_a_cut_c3d_with_the_given_name(tmp_path: Path) -> None:
     path = tmp_path / "upload.bin"
     path.write_bytes(PYOMECA_C3D.read_bytes()[:6000])
-    with pytest.raises(KinematicsInputError, match="trial.c3d: cannot read the C3D file"):
+    with pytest.raises(
+        KinematicsInputError,
+        match="trial.c3d: not a readable C3D file: the file ends inside its parameter section",
+    ):
         read_c3d(path, name="trial.c3d")
