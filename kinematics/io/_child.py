@@ -4,13 +4,14 @@ as :func:`~kinematics.io.bounded.write_capture` writes it."""
 
 from __future__ import annotations
 
+import errno
 import importlib
 import json
 import resource
 import sys
 
 from kinematics.errors import KinematicsInputError
-from kinematics.io.bounded import EXIT_MEMORY, write_capture
+from kinematics.io.bounded import EXIT_MEMORY, EXIT_OUTPUT, write_capture
 
 
 def _address_space() -> int:
@@ -38,14 +39,18 @@ def main(argv: list[str]) -> int:
     resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))  # SIGXCPU, then SIGKILL
     out = sys.stdout.buffer
     try:
-        capture = read(path, name=args["name"])
-    except KinematicsInputError as exc:
-        write_capture(out, None, str(exc))
-        return 0
+        try:
+            capture, error = read(path, name=args["name"]), None
+        except KinematicsInputError as exc:
+            capture, error = None, str(exc)
+        write_capture(out, capture, error)
+        out.flush()
     except MemoryError:
         return EXIT_MEMORY
-    write_capture(out, capture)
-    out.flush()
+    except OSError as exc:  # Python ignores SIGXFSZ: past RLIMIT_FSIZE, writes fail
+        if exc.errno == errno.EFBIG:
+            return EXIT_OUTPUT
+        raise
     return 0
 
 

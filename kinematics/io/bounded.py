@@ -42,6 +42,8 @@ __all__ = ["ReadLimits", "read_capture_bounded", "write_capture", "load_capture"
 _MiB = 1 << 20
 #: Exit status of a child that ran out of its address space (a MemoryError).
 EXIT_MEMORY = 3
+#: Exit status of a child whose output passed its limit (Python ignores SIGXFSZ).
+EXIT_OUTPUT = 4
 
 
 @dataclass(frozen=True)
@@ -154,11 +156,11 @@ def _limit(source: str, what: str) -> KinematicsInputError:
 
 def _failure(source: str, code: int, lim: ReadLimits, stderr: str) -> Exception:
     if code == EXIT_MEMORY:
-        return _limit(source, f"reading it needs more than {lim.memory_bytes // _MiB} MiB")
+        return _limit(source, f"reading it needs more than {lim.memory_bytes / _MiB:g} MiB")
     if code in (-signal.SIGXCPU, -signal.SIGKILL):  # SIGKILL: past the hard CPU limit
         return _limit(source, f"reading it takes more than {lim.cpu_seconds} s of CPU")
-    if code == -signal.SIGXFSZ:
-        return _limit(source, f"its contents exceed {lim.output_bytes // _MiB} MiB once read")
+    if code in (EXIT_OUTPUT, -signal.SIGXFSZ):
+        return _limit(source, f"its contents exceed {lim.output_bytes / _MiB:g} MiB once read")
     if code < 0:
         return KinematicsInputError(
             f"{source}: the reader crashed on this file ({signal.Signals(-code).name}); the "

@@ -45,7 +45,14 @@ _OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS
 #: The point readers, in the order they are tried.
 READERS = ("ezc3d", "c3d")
 #: What ezc3d says when it declines a file that the c3d package reads.
-_DECLINED = ("processor type not supported", "parameter is not an", "format is not standard")
+#: Parameters ezc3d reads as integers, whatever type the file stores them in.
+_INTEGERS = ("POINT:USED", "POINT:DATA_START", "ANALOG:USED", "ANALOG:OFFSET")
+_DECLINED = (
+    "processor type not supported",
+    "parameter is not an",
+    "format is not standard",
+    "bad_alloc",  # in a bounded process, where BKIN files make ezc3d ask for 12 GB
+)
 
 
 def read_c3d(path: PathLike, *, name: str | None = None, reader: str | None = None) -> Capture:
@@ -133,6 +140,8 @@ def _read_points(
     n_points), read by ``reader`` or by ezc3d then the ``c3d`` package."""
     if reader not in (None, *READERS):
         raise ValueError(f"reader {reader!r}: expected one of {', '.join(READERS)}")
+    if reader is None and _ezc3d_declines(layout):
+        reader = "c3d"
     if reader != "c3d":
         try:
             return _ezc3d_points(path)
@@ -148,6 +157,15 @@ def _read_points(
         raise
     except Exception as exc:  # the c3d package raises ValueError, struct.error, ...
         raise _refuse(source, _reason(exc, layout)) from None
+
+
+def _ezc3d_declines(layout: C3DLayout) -> bool:
+    """Files ezc3d refuses, or misreads into gigabytes of buffers (BKIN's ``ANALOG:USED``
+    stored as a float): those written on MIPS machines and those whose counts or offsets
+    are not stored as integers."""
+    if layout.processor.startswith("MIPS"):
+        return True
+    return any(layout.types.get(key, 2) == 4 for key in _INTEGERS)
 
 
 def _reason(exc: Exception, layout: C3DLayout) -> str:

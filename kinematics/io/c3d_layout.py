@@ -59,6 +59,8 @@ class C3DLayout:
     parameters : dict
         ``{"GROUP": {"NAME": value}}``: text as a string (or a list of strings for 2-D
         text), numbers as a float or a list of floats.
+    types : dict
+        ``{"GROUP:NAME": element size}``, -1 text, 1 byte, 2 int16, 4 float, as stored.
     """
 
     processor: str
@@ -71,6 +73,7 @@ class C3DLayout:
     header_rate: float
     file_bytes: int
     parameters: dict[str, dict[str, _Value]] = field(default_factory=dict)
+    types: dict[str, int] = field(default_factory=dict)
 
     @property
     def n_frames(self) -> int:
@@ -96,6 +99,13 @@ class _Numbers:
 
     def uint16(self, raw: bytes, at: int) -> int:
         return int(struct.unpack_from(self.order + "H", raw, at)[0])
+
+    def float32s(self, raw: bytes, count: int) -> list[float]:
+        return (
+            [self.float32(raw, 4 * i) for i in range(count)]
+            if self.dec
+            else [float(v) for v in struct.unpack(f"{self.order}{count}f", raw)]
+        )
 
     def float32(self, raw: bytes, at: int) -> float:
         if self.dec:
@@ -168,6 +178,7 @@ def read_layout(path: PathLike, *, name: str | None = None) -> C3DLayout:
             f"the file ends inside its parameter section ({size - start:,} of "
             f"{blocks * BLOCK:,} bytes): it was cut short",
         )
+    parameters, types = _parameters(section[: blocks * BLOCK], nums, source)
     layout = C3DLayout(
         processor=PROCESSORS[processor],
         n_points=nums.uint16(head, 2),
@@ -178,10 +189,26 @@ def read_layout(path: PathLike, *, name: str | None = None) -> C3DLayout:
         data_start_block=data_block,
         header_rate=nums.float32(head, 20),
         file_bytes=size,
-        parameters=_parameters(section[: blocks * BLOCK], nums, source),
+        parameters=parameters,
+        types=types,
     )
     _check_data(layout, source)
+    _check_analog(layout, source)
     return layout
+
+
+def _check_analog(layout: C3DLayout, source: str) -> None:
+    """Readers index ``ANALOG:SCALE`` and ``OFFSET`` by channel: each must cover them all."""
+    analog = layout.parameters.get("ANALOG", {})
+    used = analog.get("USED")
+    channels = int(used[0] if isinstance(used, list) and used else used or 0)  # type: ignore[arg-type]
+    if channels <= 0 or layout.analog_per_frame == 0:
+        return
+    for key in ("SCALE", "OFFSET"):
+        value = analog.get(key)
+        count = len(value) if isinstance(value, list) else 1
+        if value is None or count == 0:  # ezc3d crashes on these; fewer values it pads
+            raise _refuse(source, f"ANALOG:{key} gives no values for {channels} analog channels")
 
 
 def _check_data(layout: C3DLayout, source: str) -> None:
@@ -201,10 +228,13 @@ def _check_data(layout: C3DLayout, source: str) -> None:
         )
 
 
-def _parameters(section: bytes, nums: _Numbers, source: str) -> dict[str, dict[str, _Value]]:
-    """``{group: {name: value}}`` from the parameter records, each checked to fit."""
+def _parameters(
+    section: bytes, nums: _Numbers, source: str
+) -> tuple[dict[str, dict[str, _Value]], dict[str, int]]:
+    """``{group: {name: value}}`` and ``{"GROUP:NAME": element size}`` from the parameter
+    records, each checked to fit."""
     groups: dict[int, str] = {}
-    values: list[tuple[int, str, _Value]] = []
+    values: list[tuple[int, str, _Value, int]] = []
     end = len(section)
     pos = 4
     while pos + 2 <= end:
@@ -223,14 +253,18 @@ def _parameters(section: bytes, nums: _Numbers, source: str) -> dict[str, dict[s
         if group_id < 0:
             groups[-group_id] = label
         else:
-            values.append((group_id, label, _value(section, body, following, nums, label, source)))
+            value = _value(section, body, following, nums, label, source)
+            values.append((group_id, label, value, struct.unpack_from("b", section, body)[0]))
         if offset <= 0:  # 0 ends the section; a negative offset would loop
             break
         pos = following
     out: dict[str, dict[str, _Value]] = {name: {} for name in groups.values()}
-    for group_id, label, value in values:
-        out.setdefault(groups.get(group_id, f"GROUP{group_id}"), {})[label] = value
-    return out
+    types: dict[str, int] = {}
+    for group_id, label, value, kind in values:
+        group = groups.get(group_id, f"GROUP{group_id}")
+        out.setdefault(group, {})[label] = value
+        types[f"{group}:{label}"] = kind
+    return out, types
 
 
 def _value(raw: bytes, at: int, limit: int, nums: _Numbers, label: str, source: str) -> _Value:
@@ -260,12 +294,10 @@ def _value(raw: bytes, at: int, limit: int, nums: _Numbers, label: str, source: 
             return []
         return [data[i : i + width].decode("latin-1").strip() for i in range(0, nbytes, width)]
     count = math.prod(dims)
-    if count > 4096:  # large numeric arrays (calibration tables) are not needed here
-        return []
     if kind == 1:
         numbers = [float(b) for b in data]
     elif kind == 2:
-        numbers = [float(nums.int16(data, 2 * i)) for i in range(count)]
+        numbers = [float(v) for v in struct.unpack(f"{nums.order}{count}h", data)]
     else:
-        numbers = [nums.float32(data, 4 * i) for i in range(count)]
+        numbers = nums.float32s(data, count)
     return numbers[0] if not dims else numbers

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from kinematics.gaps import gap_stats
-from kinematics.io import read_capture
+from kinematics.io import read_untrusted
 from kinematics.io._common import PathLike
+from kinematics.io.c3d_layout import read_layout
 
 __all__ = ["inspect_file", "missing_runs"]
 
@@ -44,14 +45,17 @@ def inspect_file(path: PathLike, *, name: str | None = None) -> dict[str, object
         ``format``, ``rate_hz``, ``first_frame``, ``n_frames``, ``units`` (of the marker
         positions in the file), ``subjects``, ``markers`` (``name``, ``subject``,
         ``missing_frames``, ``longest_gap`` each), ``model_outputs`` (``name``, ``subject``,
-        ``units`` each) and ``notes`` (what the reader assumed, e.g. units the file omits).
+        ``units`` each), ``notes`` (what the reader assumed, e.g. units the file omits) and,
+        for a C3D file, ``writer``: the processor type of the machine that wrote it and what
+        its ``MANUFACTURER`` group says (``company``, ``software``, ``version``; ``""``
+        where the file does not say).
 
     Raises
     ------
     KinematicsInputError
         As the readers do.
     """
-    capture = read_capture(path, name=name)
+    capture = read_untrusted(path, name=name)
     markers = []
     for ch in capture.markers:
         missing, longest = missing_runs(ch.values)
@@ -66,7 +70,7 @@ def inspect_file(path: PathLike, *, name: str | None = None) -> dict[str, object
     notes = []
     if capture.format == "vicon-csv-legacy":
         notes.append("older Vicon layout without a units line: positions taken as millimetres")
-    return {
+    summary: dict[str, object] = {
         "format": capture.format,
         "rate_hz": capture.rate_hz,
         "first_frame": capture.first_frame,
@@ -79,4 +83,18 @@ def inspect_file(path: PathLike, *, name: str | None = None) -> dict[str, object
             for ch in capture.model_outputs
         ],
         "notes": notes,
+    }
+    if capture.format == "c3d":
+        summary["writer"] = _writer(path, name)
+    return summary
+
+
+def _writer(path: PathLike, name: str | None) -> dict[str, str]:
+    layout = read_layout(path, name=name)
+    return {
+        "processor": layout.processor,
+        "company": layout.text("MANUFACTURER", "COMPANY"),
+        "software": layout.text("MANUFACTURER", "SOFTWARE"),
+        "version": layout.text("MANUFACTURER", "VERSION_LABEL")
+        or layout.text("MANUFACTURER", "SOFTWARE_VERSION"),
     }
