@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import ezc3d
 import numpy as np
 import pytest
+from c3d_crafting import PC_INT, with_point_units
 
 from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
+from kinematics.io._common import length_unit
 from kinematics.io.c3d import read_c3d
 from kinematics.io.vicon_csv import read_vicon_csv
 
@@ -96,3 +99,42 @@ def test_it_refuses_a_cut_c3d_with_the_given_name(tmp_path: Path) -> None:
         match="trial.c3d: not a readable C3D file: the file ends inside its parameter section",
     ):
         read_c3d(path, name="trial.c3d")
+
+
+@pytest.mark.parametrize(
+    ("units", "factor"),
+    [(b"mm  ", 1.0), (b"MM  ", 1.0), (b" mm\0", 1.0), (b"mete", 1000.0), (b"M   ", 1000.0)]
+    + [(b"m\0\0\0", 1000.0), (b"cm  ", 10.0), (b"CM  ", 10.0)],
+)
+def test_it_reads_every_spelling_of_point_units_seen_in_real_files(
+    tmp_path: Path, units: bytes, factor: float
+) -> None:
+    reference = read_c3d(PC_INT)
+    capture = read_c3d(with_point_units(tmp_path / "u.c3d", units))
+    np.testing.assert_array_equal(
+        stack(capture.markers), stack(reference.markers) * factor
+    )  # the sample's own units are mm
+    assert capture.units == {1.0: "mm", 10.0: "cm", 1000.0: "m"}[factor]
+
+
+@pytest.mark.parametrize("units", [b"in  ", b"feet", b"    ", b"mmm "])
+def test_it_refuses_point_units_that_are_not_a_length_with_the_value_found(
+    tmp_path: Path, units: bytes
+) -> None:
+    path = with_point_units(tmp_path / "u.c3d", units)
+    found = repr(units.decode().strip() or units.decode())
+    if not units.strip():
+        read_c3d(path)  # blank units are as good as none: millimetres
+        return
+    with pytest.raises(KinematicsInputError, match="u.c3d: POINT:UNITS must be a length"):
+        read_c3d(path)
+    with pytest.raises(KinematicsInputError, match=re.escape(f"found {found}")):
+        read_c3d(path)
+
+
+@pytest.mark.parametrize(
+    "text", ["mm", "millimeters", "cm", "m", "mete", "meters", "Metres", " M ", "mm\0\0"]
+)
+def test_length_spellings_map_to_mm_cm_or_m(text: str) -> None:
+    assert length_unit(text) in ("mm", "cm", "m")
+    assert length_unit(text + "x") is None

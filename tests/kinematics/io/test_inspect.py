@@ -47,3 +47,27 @@ def test_missing_runs_counts_frames_and_the_longest_gap() -> None:
     values[[1, 4, 5, 6, 9], 0] = np.nan
     assert missing_runs(values) == (5, 3)
     assert missing_runs(np.ones((4, 3))) == (0, 0)
+
+
+def test_it_names_the_system_that_wrote_a_c3d_file() -> None:
+    vicon = inspect_file(DATA / "c3d" / "pyCGM_Movement_trial.c3d")
+    assert vicon["writer"] == {
+        "processor": "Intel",
+        "company": "Vicon",
+        "software": "Vicon Nexus",
+        "version": "2.6.1.101432h",
+    }
+    sgi = inspect_file(DATA / "c3d_org" / "sample02_sgi_int.c3d")
+    assert sgi["writer"] == {
+        "processor": "MIPS (SGI)",
+        "company": "",
+        "software": "",
+        "version": "",
+    }
+    assert (sgi["n_frames"], sgi["rate_hz"]) == (89, 50.0)
+    bkin = inspect_file(DATA / "c3d_org" / "sample22_BKINtechnologies.c3d")
+    assert bkin["writer"]["version"] == "Dexterit-E 2.2.4"  # MANUFACTURER:SOFTWARE_VERSION
+
+
+def test_it_gives_no_writer_for_text_formats() -> None:
+    assert "writer" not in inspect_file(DATA / "vicon_nexus_csv" / "pyomeca_markers.csv")
