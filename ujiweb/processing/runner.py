@@ -24,6 +24,7 @@ from django.db import connection
 
 from kinematics import pipeline
 from kinematics.capture import Capture
+from kinematics.io import read_untrusted
 from ujiweb.labs.models import Lab
 from ujiweb.processing import formats, worker
 from ujiweb.processing.models import ProcessingRun
@@ -148,7 +149,8 @@ def _read_inputs(run: ProcessingRun, directory: Path, progress: _Progress) -> li
     for k, item in enumerate(run.inputs):
         progress(0.3 * k / len(run.inputs), f"Reading {item['name']}")
         path = _fetch_checked(stored.get(item["file"]), item, directory, k)
-        captures.append(pipeline.read(path, name=item["name"]))
+        # stored uploads are still someone else's files: C3D ones are read in a bounded child
+        captures.append(read_untrusted(path, name=item["name"]))
     return captures
 
 

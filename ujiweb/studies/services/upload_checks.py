@@ -20,6 +20,7 @@ from kinematics import options as kinematics_options
 from kinematics import pipeline
 from kinematics.capture import Capture
 from kinematics.errors import KinematicsInputError
+from kinematics.io import read_untrusted
 from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
 from ujiweb.problems import Problem
@@ -233,7 +234,9 @@ def store_checked(
 
 def _read(path: Path, name: str) -> Capture:
     try:
-        return pipeline.read(path, name=name)
+        # C3D files are read in a child process within limits: a hostile file can make
+        # ezc3d allocate gigabytes or crash, which must not take the web worker with it
+        return read_untrusted(path, name=name)
     except KinematicsInputError:
         raise
     except (ValueError, UnicodeError, OSError) as exc:
