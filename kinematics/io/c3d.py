@@ -177,7 +177,7 @@ def _reason(exc: Exception, layout: C3DLayout) -> str:
         return f"it was written on a {layout.processor} machine, which no reader here handles"
     if "parameter" in text or "group" in text:
         return "its parameter section is damaged"
-    return "its data section does not match its header"
+    return "no C3D reader here can make sense of its parameters and data"
 
 
 def _ezc3d_points(path: PathLike) -> tuple[np.ndarray, np.ndarray]:
