@@ -138,3 +138,15 @@ def test_it_refuses_point_units_that_are_not_a_length_with_the_value_found(
 def test_length_spellings_map_to_mm_cm_or_m(text: str) -> None:
     assert length_unit(text) in ("mm", "cm", "m")
     assert length_unit(text + "x") is None
+
+
+def test_it_refuses_a_c3d_cut_in_half_saying_how_many_frames_it_holds(tmp_path: Path) -> None:
+    raw = PC_INT.read_bytes()  # 89 frames of 36 points and 16 x 4 analog samples, integers
+    path = tmp_path / "half.c3d"
+    path.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(
+        KinematicsInputError,
+        match=r"half\.c3d: not a readable C3D file: the header declares 89 frames .* "
+        r"\(about 37 frames\): it was cut short",
+    ):
+        read_c3d(path)
