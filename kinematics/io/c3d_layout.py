@@ -245,7 +245,8 @@ def _parameters(
         body = pos + 2 + length + 2
         if body > end:
             raise _refuse(source, f"the parameter record at byte {pos} runs past its section")
-        label = section[pos + 2 : pos + 2 + length].decode("latin-1").strip().upper()
+        name = section[pos + 2 : pos + 2 + length].decode("latin-1").strip().upper()
+        label = "".join(c if c.isprintable() else "?" for c in name)  # messages stay one line
         offset = nums.int16(section, body - 2)
         following = body - 2 + offset if offset > 0 else end
         if following > end:  # a wrong last offset: this record is the last one
@@ -288,11 +289,11 @@ def _value(raw: bytes, at: int, limit: int, nums: _Numbers, label: str, source: 
     data = raw[start : start + nbytes]
     if kind == -1:
         if len(dims) <= 1:
-            return data.decode("latin-1")
+            return _text(data)
         width = dims[0]
         if nbytes == 0:
             return []
-        return [data[i : i + width].decode("latin-1").strip() for i in range(0, nbytes, width)]
+        return [_text(data[i : i + width]).strip() for i in range(0, nbytes, width)]
     count = math.prod(dims)
     if kind == 1:
         numbers = [float(b) for b in data]
@@ -301,3 +302,10 @@ def _value(raw: bytes, at: int, limit: int, nums: _Numbers, label: str, source: 
     else:
         numbers = nums.float32s(data, count)
     return numbers[0] if not dims else numbers
+
+
+def _text(raw: bytes) -> str:
+    """Text of a parameter: NUL padding as spaces, control characters as ``?`` (labels end
+    up in one-line messages)."""
+    text = raw.decode("latin-1").replace("\0", " ")
+    return "".join(c if c.isprintable() else "?" for c in text)
