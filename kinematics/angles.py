@@ -185,3 +185,8 @@ GROUPS: tuple[str, ...] = ("arm", "wrist", "thumb", "index", "middle", "ring", "
 def as_records() -> list[dict[str, object]]:
     """The dictionary as JSON-ready records (for reports, pages and the API)."""
     return [a.__dict__.copy() for a in ALL_ANGLES]
+
+
+#: The model's 25 anatomical angles (the seed paper's): the 23 hand coordinates of the .mot
+#: and the UJI wrist's flexion and deviation.
+UJI25: tuple[str, ...] = (*MOT_HAND_COLUMNS, "uji_wrist_flexion", "uji_wrist_deviation")

@@ -9,7 +9,7 @@ Checks: no 5xx, and each response's status code, content type, headers and body 
 schema. Not checked: that every schema-valid request is accepted (``positive_data_acceptance``)
 and every invalid one refused (``negative_data_rejection``): the services refuse valid-looking
 input the schema cannot describe (random bytes as a capture file, a hand 2 km long) with a
-422, which is the right answer; and the lists ignore unknown query parameters on purpose.
+422, which is the right answer.
 """
 
 from __future__ import annotations

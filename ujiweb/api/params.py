@@ -5,8 +5,26 @@ from __future__ import annotations
 
 import datetime as dt
 import uuid
+from collections.abc import Iterable
 
 from rest_framework.exceptions import ValidationError
+
+
+def refuse_unknown(query, accepted: Iterable[str]) -> None:
+    """A 400 naming every query parameter of ``query`` not in ``accepted``, and listing the
+    accepted ones: an ignored parameter (``?sex=female`` where no such filter exists) would
+    answer a different question than the one asked, without saying so."""
+    names = list(dict.fromkeys(accepted))
+    unknown = [name for name in query if name not in names]
+    if not unknown:
+        return
+    takes = ", ".join(names) if names else "no query parameters"
+    raise ValidationError(
+        {
+            name: [f"unknown query parameter {name!r}; this endpoint accepts {takes}"]
+            for name in unknown
+        }
+    )
 
 
 class Params:

@@ -20,6 +20,14 @@ WRITE_ERRORS = {
 
 
 class AutoSchema(BaseAutoSchema):
+    def get_override_parameters(self):
+        # The query parameters a view accepts (``StrictQuery.query``) are the ones documented.
+        parameters = list(super().get_override_parameters())
+        query = getattr(self.view, "query", {})
+        action = getattr(self.view, "action", None) or self.method.lower()
+        named = {getattr(p, "name", None) for p in parameters}
+        return parameters + [p for p in query.get(action, ()) if p.name not in named]
+
     def _get_response_bodies(self, direction="response"):
         responses = super()._get_response_bodies(direction)
         if direction != "response":

@@ -5,7 +5,7 @@ from drf_spectacular.views import SpectacularAPIView, SpectacularRedocView, Spec
 from rest_framework.routers import SimpleRouter
 
 from ujiweb.api.errors import not_found
-from ujiweb.api.views import labs, runs, sessions, subjects, trials
+from ujiweb.api.views import labs, reference, runs, sessions, subjects, trials
 
 router = SimpleRouter()
 router.register("labs", labs.LabViewSet, basename="lab")
@@ -14,6 +14,8 @@ router.register("sessions", sessions.SessionViewSet, basename="session")
 router.register("trials", trials.TrialViewSet, basename="trial")
 router.register("runs", runs.RunViewSet, basename="run")
 router.register("files", runs.FileViewSet, basename="file")
+router.register("angles", reference.AngleViewSet, basename="angle")
+router.register("consortia", reference.ConsortiumViewSet, basename="consortium")
 
 app_name = "api"
 

@@ -56,3 +56,13 @@ def labs_by_id(ids) -> tuple[list[Lab], list]:
 
 def consortium_by_id(public_id) -> Consortium | None:
     return Consortium.objects.filter(public_id=public_id).first()
+
+
+def consortia_of(user) -> models.QuerySet[Consortium]:
+    """The consortia one of the user's labs belongs to, by name, with their labs loaded."""
+    return (
+        Consortium.objects.filter(labs__in=policy.labs(user, Action.VIEW))
+        .distinct()
+        .order_by("name")
+        .prefetch_related("labs")
+    )

@@ -2,20 +2,43 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from django.http import FileResponse
+from drf_spectacular.utils import OpenApiParameter
 from rest_framework import viewsets
 from rest_framework.negotiation import BaseContentNegotiation
 from rest_framework.renderers import BaseRenderer, JSONRenderer
 
-from ujiweb.api.params import Params
+from ujiweb.api.params import Params, refuse_unknown
 from ujiweb.labs import selectors as labs
 from ujiweb.processing import downloads
 
 #: Route ids: a UUID, or anything else that the selectors will report as missing (404).
 ID = "id"
+#: The pagination's query parameters, accepted by every paginated list.
+PAGE = ("page", "page_size")
 
 
-class ApiViewSet(viewsets.GenericViewSet):
+class StrictQuery:
+    # Every query parameter of a request must be one the action documents (``query``, by
+    # action name; the schema reads the same lists, see ujiweb.api.schema); paginated
+    # actions (``paginated``) also take PAGE. Anything else is a 400 naming it.
+
+    query: dict[str, Sequence[OpenApiParameter]] = {}
+    paginated: Sequence[str] = ("list",)
+
+    def accepted_query(self, action: str | None) -> list[str]:
+        names = [p.name for p in self.query.get(action or "", ())]
+        return names + list(PAGE) if action in self.paginated else names
+
+    def initial(self, request, *args, **kwargs):
+        super().initial(request, *args, **kwargs)  # type: ignore[misc]
+        action = getattr(self, "action", None) or request.method.lower()
+        refuse_unknown(request.query_params, self.accepted_query(action))
+
+
+class ApiViewSet(StrictQuery, viewsets.GenericViewSet):
     # Objects are looked up by their public id in the ``id`` URL argument, through a
     # selector (never ``get_object``'s unscoped query); the serializers get the user's roles.
     # (A comment, not a docstring: the schema shows the view sets' docstrings to API users.)

@@ -10,7 +10,7 @@ from rest_framework.views import APIView
 
 from ujiweb.api import inputs
 from ujiweb.api.serializers import LabSerializer, MeSerializer
-from ujiweb.api.views.common import ApiViewSet
+from ujiweb.api.views.common import ApiViewSet, StrictQuery
 from ujiweb.labs import selectors, services
 
 
@@ -69,7 +69,7 @@ def _valid(serializer_class, data, **kwargs) -> dict:
     return serializer.validated_data
 
 
-class MeView(APIView):
+class MeView(StrictQuery, APIView):
     @extend_schema(summary="Who the token or login is, and their labs", responses=MeSerializer)
     def get(self, request):
         roles = selectors.roles_of(request.user)

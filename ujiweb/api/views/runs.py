@@ -25,7 +25,7 @@ FILTERS = [
 
 
 @extend_schema_view(
-    list=extend_schema(summary="Runs you may read, newest first", parameters=FILTERS),
+    list=extend_schema(summary="Runs you may read, newest first"),
     retrieve=extend_schema(summary="A run's status, progress, provenance and results"),
 )
 class RunViewSet(ApiViewSet):
@@ -33,6 +33,7 @@ class RunViewSet(ApiViewSet):
     version, input checksums, and the run's results and files."""
 
     serializer_class = RunSerializer
+    query = {"list": FILTERS}
     http_method_names = ["get", "head", "options"]
 
     def get_queryset(self):

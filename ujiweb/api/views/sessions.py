@@ -53,7 +53,7 @@ OSIM = {(200, "application/xml"): OpenApiTypes.BINARY}
 
 
 @extend_schema_view(
-    list=extend_schema(summary="Sessions you may read", parameters=FILTERS),
+    list=extend_schema(summary="Sessions you may read"),
     retrieve=extend_schema(summary="One session with its files and trials"),
     create=extend_schema(
         summary="Upload a session: Ref1, Ref2 and the task files in one multipart request",
@@ -78,6 +78,7 @@ class SessionViewSet(ApiViewSet):
     lab's contributors (upload, edit, reprocess) and managers (share, delete)."""
 
     serializer_class = SessionSerializer
+    query = {"list": FILTERS}
 
     def get_queryset(self):
         qs = selectors.readable_sessions(self.request.user)

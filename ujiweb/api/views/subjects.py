@@ -35,7 +35,7 @@ def deletion_body(plan) -> dict:
 
 
 @extend_schema_view(
-    list=extend_schema(summary="Subjects you may read", parameters=FILTERS),
+    list=extend_schema(summary="Subjects you may read"),
     retrieve=extend_schema(summary="One subject"),
     create=extend_schema(
         summary="Create a subject (contributors)",
@@ -56,6 +56,7 @@ class SubjectViewSet(ApiViewSet):
     n_sessions counts the sessions you may read."""
 
     serializer_class = SubjectSerializer
+    query = {"list": FILTERS}
 
     def get_queryset(self):
         return selectors.readable_subjects(self.request.user)

@@ -54,7 +54,7 @@ TEXT = {(200, "text/plain"): OpenApiTypes.BINARY}
 
 
 @extend_schema_view(
-    list=extend_schema(summary="Trials you may read", parameters=FILTERS),
+    list=extend_schema(summary="Trials you may read"),
     retrieve=extend_schema(summary="One trial with its newest result"),
     create=extend_schema(
         summary="Add a task file to a session (contributors)",
@@ -74,6 +74,13 @@ class TrialViewSet(ApiViewSet):
     succeeded run unless ?run= names another."""
 
     serializer_class = TrialSerializer
+    query = {
+        "list": FILTERS,
+        "angles": [ANGLES, RUN, FORMAT],
+        "summary": [RUN],
+        "mot": [RUN],
+        "trc": [RUN],
+    }
     http_method_names = ["get", "post", "patch", "head", "options"]
 
     def get_queryset(self):
@@ -142,7 +149,6 @@ class TrialViewSet(ApiViewSet):
 
     @extend_schema(
         summary="The trial's angle time series, JSON or CSV, with fill flags",
-        parameters=[ANGLES, RUN, FORMAT],
         responses={200: AngleTimeSeries, (200, "text/csv"): OpenApiTypes.STR},
     )
     @action(detail=True, methods=["get"], renderer_classes=[JSONRenderer, CSVRenderer])
@@ -174,7 +180,6 @@ class TrialViewSet(ApiViewSet):
 
     @extend_schema(
         summary="Summary statistics of each angle of the trial",
-        parameters=[RUN],
         responses={200: TrialSummary},
     )
     @action(detail=True, methods=["get"])
@@ -193,14 +198,12 @@ class TrialViewSet(ApiViewSet):
             ).data
         )
 
-    @extend_schema(
-        summary="The OpenSim motion (.mot) of the trial", parameters=[RUN], responses=TEXT
-    )
+    @extend_schema(summary="The OpenSim motion (.mot) of the trial", responses=TEXT)
     @action(detail=True, methods=["get"], **DOWNLOAD)
     def mot(self, request, id):
         return self._file(request, id, "mot", "OpenSim motion")
 
-    @extend_schema(summary="The markers (.trc) of the trial", parameters=[RUN], responses=TEXT)
+    @extend_schema(summary="The markers (.trc) of the trial", responses=TEXT)
     @action(detail=True, methods=["get"], **DOWNLOAD)
     def trc(self, request, id):
         return self._file(request, id, "trc", "marker file")

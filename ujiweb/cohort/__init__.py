@@ -1,0 +1,7 @@
+"""Questions across labs: cohort summaries, event values, time-normalised curves, and their
+aggregates, as tidy rows (JSON, CSV, Parquet) over exactly the trials the caller may read.
+
+``columns`` defines every column once (name, type, units, meaning); ``filters`` parses the
+filters every query shares; ``selectors`` builds the scoped queries; ``exports`` streams
+them as CSV or Parquet; ``aggregates`` and ``curves`` compute on them.
+"""

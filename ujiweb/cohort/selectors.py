@@ -1,0 +1,231 @@
+"""The scoped queries behind the cohort exports.
+
+Every query starts from the trial results the caller may read (the access policy scopes the
+sessions once), of each session's newest succeeded run unless ``run=`` pins others, narrowed
+by the trial filters; the rows (one per result x angle, result x event x angle...) hang off
+those results. Column values are SQL expressions named after :mod:`ujiweb.cohort.columns`,
+so the database computes them and a stream never builds model objects.
+"""
+
+from __future__ import annotations
+
+from django.db import models
+from django.db.models.fields.json import KeyTextTransform
+from django.db.models.functions import Cast, Coalesce, ExtractYear
+
+from ujiweb.cohort import columns as cols
+from ujiweb.cohort.filters import Filters, _iexact_any
+from ujiweb.labs import policy
+from ujiweb.labs.policy import Action
+from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.sharing.models import Consortium
+from ujiweb.studies.models import Session
+
+_SESSION = "run__session__"
+_SUBJECT = "run__session__subject__"
+
+
+def _text(value: str) -> models.Value:
+    return models.Value(value, output_field=models.CharField())
+
+
+def trial_expressions(prefix: str = "") -> dict[str, models.Expression]:
+    """Column name -> expression of the ``columns.TRIAL`` columns, on a model whose path to
+    its trial result is ``prefix`` (``""`` on TrialResult, ``"trial_result__"``...)."""
+    p = prefix
+
+    def f(path: str) -> models.F:
+        return models.F(p + path)
+
+    def key(name: str, path: str) -> KeyTextTransform:
+        return KeyTextTransform(name, p + path)
+
+    expressions: dict[str, models.Expression] = {
+        "lab": f(_SUBJECT + "lab__name"),
+        "lab_id": f(_SUBJECT + "lab__public_id"),
+        "subject_code": f(_SUBJECT + "code"),
+        "subject_id": f(_SUBJECT + "public_id"),
+        "sex": f(_SUBJECT + "sex"),
+        "age_years": Coalesce(
+            f(_SUBJECT + "age_years"),
+            ExtractYear(p + _SESSION + "date") - f(_SUBJECT + "birth_year"),
+            output_field=models.IntegerField(),
+        ),
+        "handedness": f(_SUBJECT + "handedness"),
+        "hand_length_mm": f(_SUBJECT + "hand_length_mm"),
+        "hand_breadth_mm": f(_SUBJECT + "hand_breadth_mm"),
+        "session_id": f(_SESSION + "public_id"),
+        "session_date": f(_SESSION + "date"),
+        "side": Coalesce(key("side", "qc"), f(_SESSION + "side"), output_field=models.CharField()),
+        "protocol": f(_SESSION + "protocol"),
+        "trial_id": f("trial__public_id"),
+        "trial_label": f("trial__label"),
+        "grasp_type": f("trial__grasp_type"),
+        "object_name": f("trial__object_name"),
+        "repetition": f("trial__repetition"),
+        "run_id": f("run__public_id"),
+        "code_version": f("run__code_version"),
+        "cmc34": Coalesce(
+            key("cmc34", "qc"), key("cmc34", "run__parameters"), output_field=models.CharField()
+        ),
+        "lowpass_hz": Cast(key("lowpass_hz", "run__parameters"), models.FloatField()),
+        "max_gap": Cast(key("max_gap", "run__parameters"), models.IntegerField()),
+        # Quality verdicts do not exist yet: the column is there, empty, so that files keep
+        # their layout when they come.
+        "quality": _text(""),
+    }
+    assert list(expressions) == cols.names(cols.TRIAL)
+    return expressions
+
+
+def readable_sessions(user) -> models.QuerySet[Session]:
+    return policy.scope(user, Action.VIEW, Session.objects.all())
+
+
+def results_for(user, f: Filters) -> models.QuerySet[TrialResult]:
+    """The trial results the cohort queries cover, narrowed by the trial filters of ``f``."""
+    newest = (
+        ProcessingRun.objects.filter(session=models.OuterRef("session"), status=RunStatus.SUCCEEDED)
+        .order_by("-created_at", "-pk")
+        .values("pk")[:1]
+    )
+    runs = ProcessingRun.objects.filter(
+        status=RunStatus.SUCCEEDED, session__in=readable_sessions(user).values("pk")
+    )
+    chosen = runs.filter(pk=models.Subquery(newest))
+    if f.run:
+        pinned = runs.filter(public_id__in=f.run)
+        chosen = runs.filter(
+            models.Q(pk__in=pinned.values("pk"))
+            | (
+                models.Q(pk__in=chosen.values("pk"))
+                & ~models.Q(session__in=pinned.values("session"))
+            )
+        )
+    qs = TrialResult.objects.filter(run__in=chosen.values("pk"))
+    return _narrow(qs, f)
+
+
+def _narrow(qs: models.QuerySet[TrialResult], f: Filters) -> models.QuerySet[TrialResult]:
+    s, subj = _SESSION, _SUBJECT
+    if f.lab:
+        qs = qs.filter(**{subj + "lab__public_id__in": f.lab})
+    if f.consortium:
+        ids = [c for c in f.consortium if _is_uuid(c)]
+        found = Consortium.objects.filter(
+            models.Q(slug__in=f.consortium) | models.Q(public_id__in=ids)
+        )
+        qs = qs.filter(**{subj + "lab__in": found.values("labs")})
+    if f.subject:
+        qs = qs.filter(**{subj + "public_id__in": f.subject})
+    if f.subject_code:
+        qs = qs.filter(**{subj + "code__in": f.subject_code})
+    if f.sex:
+        qs = qs.filter(**{subj + "sex__in": f.sex})
+    if f.handedness:
+        qs = qs.filter(**{subj + "handedness__in": f.handedness})
+    if f.age_min is not None or f.age_max is not None:
+        qs = qs.annotate(_age=trial_expressions()["age_years"])
+        if f.age_min is not None:
+            qs = qs.filter(_age__gte=f.age_min)
+        if f.age_max is not None:
+            qs = qs.filter(_age__lte=f.age_max)
+    if f.hand_length_min is not None:
+        qs = qs.filter(**{subj + "hand_length_mm__gte": f.hand_length_min})
+    if f.hand_length_max is not None:
+        qs = qs.filter(**{subj + "hand_length_mm__lte": f.hand_length_max})
+    if f.side:
+        qs = qs.annotate(_side=trial_expressions()["side"]).filter(_side__in=f.side)
+    if f.protocol:
+        qs = qs.filter(_iexact_any(s + "protocol", f.protocol))
+    if f.date_from is not None:
+        qs = qs.filter(**{s + "date__gte": f.date_from})
+    if f.date_to is not None:
+        qs = qs.filter(**{s + "date__lte": f.date_to})
+    if f.grasp_type:
+        qs = qs.filter(trial__grasp_type__in=f.grasp_type)
+    if f.object_name:
+        qs = qs.filter(_iexact_any("trial__object_name", f.object_name))
+    if f.label:
+        qs = qs.filter(_iexact_any("trial__label", f.label))
+    if f.repetition:
+        qs = qs.filter(trial__repetition__in=f.repetition)
+    if f.code_version:
+        qs = qs.filter(run__code_version__in=f.code_version)
+    if f.lowpass_hz:
+        qs = qs.annotate(_lowpass=trial_expressions()["lowpass_hz"])
+        q = models.Q()
+        for hz in f.lowpass_hz:
+            q |= models.Q(_lowpass__isnull=True) if hz is None else models.Q(_lowpass=hz)
+        qs = qs.filter(q)
+    if f.quality:
+        qs = qs.none()  # no trial has a verdict yet
+    return qs
+
+
+def _is_uuid(text: str) -> bool:
+    import uuid
+
+    try:
+        uuid.UUID(text)
+    except ValueError:
+        return False
+    return True
+
+
+def angle_rows(qs: models.QuerySet, f: Filters) -> models.QuerySet:
+    """Rows with an ``angle`` and a ``group`` field narrowed by the angle filters."""
+    if f.angle:
+        qs = qs.filter(angle__in=f.angle)
+    if f.group:
+        qs = qs.filter(group__in=f.group)
+    return qs
+
+
+def summary_expressions() -> dict[str, models.Expression]:
+    """Column name -> expression of every summaries column, on AngleSummary."""
+    out = trial_expressions("trial_result__")
+    out |= {
+        "angle": models.F("angle"),
+        "group": models.F("group"),
+        "units": _text("deg"),
+        "n_frames": models.F("trial_result__n_frames"),
+        "n_valid": models.F("n_valid"),
+        "n_filled": models.F("n_filled"),
+        "minimum": models.F("minimum"),
+        "maximum": models.F("maximum"),
+        "mean": models.F("mean"),
+        "sd": models.F("sd"),
+        "rom": models.F("range_of_motion"),
+        "rom_robust": models.F("p97_5") - models.F("p2_5"),
+        "p2_5": models.F("p2_5"),
+        "p97_5": models.F("p97_5"),
+    }
+    assert list(out) == cols.names(cols.TRIAL + cols.SUMMARY)
+    return out
+
+
+#: Row order of the exports: by lab, subject, session, trial, then the dictionary's order.
+def _order(prefix: str) -> list[str]:
+    return [
+        f"{prefix}{_SUBJECT}lab__name",
+        f"{prefix}{_SUBJECT}code",
+        f"{prefix}{_SESSION}date",
+        f"{prefix}{_SESSION}id",
+        f"{prefix}trial__position",
+    ]
+
+
+def summaries(user, f: Filters) -> models.QuerySet[AngleSummary]:
+    """The summaries rows (AngleSummary, filtered and ordered, without the columns)."""
+    qs = AngleSummary.objects.filter(trial_result__in=results_for(user, f).values("pk"))
+    return angle_rows(qs, f).order_by(*_order("trial_result__"), "id")
+
+
+def summary_values(qs: models.QuerySet[AngleSummary]) -> models.QuerySet:
+    """``qs`` as rows of the summaries columns (``values()`` named after the columns)."""
+    expressions = summary_expressions()
+    # Column names such as "group" or "mean" are also lookups or fields: alias them first.
+    return qs.annotate(**{f"c_{k}": v for k, v in expressions.items()}).values(
+        *(f"c_{k}" for k in expressions)
+    )
