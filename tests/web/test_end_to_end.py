@@ -18,6 +18,7 @@ from kinematics import pipeline
 from ujiweb.celery import app as celery_app
 from ujiweb.processing import formats
 from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
+from ujiweb.processing.precision import round_values
 from ujiweb.studies.models import Session, StoredFile
 
 from .conftest import QUEUE, wait_for, write_sim
@@ -102,7 +103,7 @@ def test_an_uploaded_session_is_computed_by_a_worker_exactly_as_the_library_does
     angles = expected.tasks[0].angles
     assert stored.names == angles.names
     np.testing.assert_array_equal(stored.frames, angles.frames)
-    np.testing.assert_array_equal(stored.values, angles.values.astype(np.float32))
+    np.testing.assert_array_equal(stored.values, round_values(angles.values))
     np.testing.assert_array_equal(stored.filled, angles.filled)
 
     # And the page's download of the bundle works on what the worker stored.

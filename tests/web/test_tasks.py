@@ -12,6 +12,7 @@ from kinematics import pipeline
 from kinematics.pipeline import ProcessOptions
 from ujiweb.processing import formats, services, tasks, worker
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.processing.precision import round_values
 from ujiweb.processing.tasks import process_run
 from ujiweb.studies import files
 from ujiweb.studies import services as studies
@@ -45,7 +46,7 @@ def test_a_run_stores_exactly_the_angles_the_library_computes(queued, sim_files)
     table = stored_table(result)
     assert table.names == expected.angles.names
     np.testing.assert_array_equal(table.frames, expected.angles.frames)
-    np.testing.assert_array_equal(table.values, expected.angles.values.astype(np.float32))
+    np.testing.assert_array_equal(table.values, round_values(expected.angles.values))
     np.testing.assert_array_equal(table.filled, expected.angles.filled)
     assert (result.n_frames, result.rate_hz, result.first_frame) == (
         expected.angles.values.shape[0],

@@ -5,7 +5,7 @@ from drf_spectacular.views import SpectacularAPIView, SpectacularRedocView, Spec
 from rest_framework.routers import SimpleRouter
 
 from ujiweb.api.errors import not_found
-from ujiweb.api.views import labs, reference, runs, sessions, subjects, trials
+from ujiweb.api.views import labs, reference, runs, sessions, subjects, summaries, trials
 
 router = SimpleRouter()
 router.register("labs", labs.LabViewSet, basename="lab")
@@ -16,6 +16,7 @@ router.register("runs", runs.RunViewSet, basename="run")
 router.register("files", runs.FileViewSet, basename="file")
 router.register("angles", reference.AngleViewSet, basename="angle")
 router.register("consortia", reference.ConsortiumViewSet, basename="consortium")
+router.register("summaries", summaries.SummaryViewSet, basename="summary")
 
 app_name = "api"
 

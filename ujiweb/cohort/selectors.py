@@ -10,7 +10,7 @@ so the database computes them and a stream never builds model objects.
 from __future__ import annotations
 
 from django.db import models
-from django.db.models.fields.json import KeyTextTransform
+from django.db.models.fields.json import KeyTextTransform, KeyTransform
 from django.db.models.functions import Cast, Coalesce, ExtractYear
 
 from ujiweb.cohort import columns as cols
@@ -40,6 +40,10 @@ def trial_expressions(prefix: str = "") -> dict[str, models.Expression]:
     def key(name: str, path: str) -> KeyTextTransform:
         return KeyTextTransform(name, p + path)
 
+    def resolved(name: str) -> KeyTextTransform:
+        # What the run resolved "auto" to (recorded by the worker in each result's QC).
+        return KeyTextTransform(name, KeyTransform("resolved", p + "qc"))
+
     expressions: dict[str, models.Expression] = {
         "lab": f(_SUBJECT + "lab__name"),
         "lab_id": f(_SUBJECT + "lab__public_id"),
@@ -56,7 +60,7 @@ def trial_expressions(prefix: str = "") -> dict[str, models.Expression]:
         "hand_breadth_mm": f(_SUBJECT + "hand_breadth_mm"),
         "session_id": f(_SESSION + "public_id"),
         "session_date": f(_SESSION + "date"),
-        "side": Coalesce(key("side", "qc"), f(_SESSION + "side"), output_field=models.CharField()),
+        "side": Coalesce(resolved("side"), f(_SESSION + "side"), output_field=models.CharField()),
         "protocol": f(_SESSION + "protocol"),
         "trial_id": f("trial__public_id"),
         "trial_label": f("trial__label"),
@@ -66,7 +70,7 @@ def trial_expressions(prefix: str = "") -> dict[str, models.Expression]:
         "run_id": f("run__public_id"),
         "code_version": f("run__code_version"),
         "cmc34": Coalesce(
-            key("cmc34", "qc"), key("cmc34", "run__parameters"), output_field=models.CharField()
+            resolved("cmc34"), key("cmc34", "run__parameters"), output_field=models.CharField()
         ),
         "lowpass_hz": Cast(key("lowpass_hz", "run__parameters"), models.FloatField()),
         "max_gap": Cast(key("max_gap", "run__parameters"), models.IntegerField()),

@@ -2,18 +2,18 @@
 
 The angle table file (``NAME_angles.npz``) is what the pages read: one numpy archive per
 trial holding the angles *and* the measured markers, so a trial page needs one storage read.
-It is stored uncompressed: deflate shrinks these float32 arrays by about 15 % only, and costs
+It is stored uncompressed: deflate shrinks these arrays by about 15 % only, and costs
 twenty times as long as writing them (0.14 s for a 60-s trial, more than computing it).
 Arrays are time-first, as everywhere in the project:
 
 =================  =====================  ===========================================
 key                dtype, shape           content
 =================  =====================  ===========================================
-format_version     int32, ()              1
+format_version     int32, ()              2 (1: values were float32)
 names              str, ()                JSON list of the angle names (k)
 frames             int32, (n,)            frame numbers as in the task file
 time               float64, (n,)          seconds from the first frame
-values             float32, (n, k)        degrees, NaN where missing
+values             float64, (n, k)        degrees, 4 decimals (see Precision), NaN if missing
 filled_bits        uint8, (ceil(n*k/8),)  ``np.packbits`` of the (n, k) fill mask
 rate_hz            float64, ()
 first_frame        int32, ()
@@ -39,7 +39,9 @@ import numpy as np
 from kinematics import angles as dictionary
 from kinematics.pipeline import TaskResult
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions this code reads: 1 stored the values as float32 (read back as float64).
+READABLE_VERSIONS = (1, 2)
 
 
 @dataclass(frozen=True)
@@ -47,7 +49,7 @@ class AngleData:
     """One trial's angle table (all angles or some), with or without its markers, as read
     back from the file by :func:`read_angle_table`.
 
-    ``values`` is float32 (n_frames, n_angles) in degrees, NaN where missing; ``filled`` bool
+    ``values`` is float64 (n_frames, n_angles) in degrees, NaN where missing; ``filled`` bool
     of the same shape; ``frames`` int32 (n_frames,); ``time`` float64 (n_frames,) seconds
     from the first frame; ``markers`` float32 (n_frames, n_markers, 3) in millimetres and
     ``marker_filled`` bool (n_frames, n_markers), with no markers (``n_markers`` 0) when they
@@ -89,7 +91,7 @@ def angle_table_bytes(task: TaskResult) -> bytes:
         names=np.array(json.dumps(list(table.names))),
         frames=np.asarray(table.frames, dtype=np.int32),
         time=np.asarray(table.time, dtype=np.float64),
-        values=np.asarray(table.values, dtype=np.float32),
+        values=np.asarray(table.values, dtype=np.float64),
         filled_bits=np.packbits(np.asarray(table.filled, dtype=bool).ravel()),
         rate_hz=np.float64(task.capture.rate_hz),
         first_frame=np.int32(task.capture.first_frame),
@@ -113,10 +115,13 @@ def read_angle_table(
         f = io.BytesIO(f)
     with np.load(f, allow_pickle=False) as z:
         version = int(z["format_version"])
-        if version != FORMAT_VERSION:
-            raise ValueError(f"angle table format {version}; this code reads {FORMAT_VERSION}")
+        if version not in READABLE_VERSIONS:
+            raise ValueError(
+                f"angle table format {version}; this code reads formats "
+                + ", ".join(map(str, READABLE_VERSIONS))
+            )
         stored = tuple(json.loads(str(z["names"])))
-        values = z["values"]
+        values = np.asarray(z["values"], dtype=np.float64)
         n, k = values.shape
         filled = np.unpackbits(z["filled_bits"], count=n * k).astype(bool).reshape(n, k)
         chosen = stored
@@ -181,6 +186,8 @@ def summaries(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, kept as None
         lo, hi, mean = np.nanmin(v, axis=0), np.nanmax(v, axis=0), np.nanmean(v, axis=0)
+        sd = np.nanstd(v, axis=0, ddof=1)  # NaN with fewer than 2 valid frames
+        p2_5, p97_5 = np.nanpercentile(v, [2.5, 97.5], axis=0)
     at_event = values_at_frame_array(frames, v, event_frame)
     rows = []
     for i, name in enumerate(names):
@@ -193,6 +200,9 @@ def summaries(
                 "minimum": lo_i,
                 "maximum": hi_i,
                 "mean": _nan_to_none(mean[i : i + 1])[0],
+                "sd": _nan_to_none(sd[i : i + 1])[0],
+                "p2_5": _nan_to_none(p2_5[i : i + 1])[0],
+                "p97_5": _nan_to_none(p97_5[i : i + 1])[0],
                 "range_of_motion": (hi_i - lo_i) if lo_i is not None and hi_i is not None else None,
                 "event_frame": event_frame if at_event is not None else None,
                 "value_at_event": (

@@ -13,6 +13,7 @@ Result files go to ``labs/<lab>/runs/<run>/a<attempt>/<trial>/``: a redelivered 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
@@ -25,7 +26,7 @@ from django.db import connection
 from kinematics import pipeline
 from kinematics.capture import Capture
 from ujiweb.labs.models import Lab
-from ujiweb.processing import formats, worker
+from ujiweb.processing import formats, precision, worker
 from ujiweb.processing.models import ProcessingRun
 from ujiweb.processing.worker import Claim, NewFile, TrialOutput
 from ujiweb.studies import files
@@ -164,6 +165,14 @@ def _trials_of_tasks(run: ProcessingRun) -> list[Trial]:
     return found
 
 
+def _with_resolved(result: pipeline.SessionResult) -> pipeline.SessionResult:
+    """Each task's QC also records the side and CMC3/CMC4 mode the session resolved to
+    (``auto`` becomes right or left, measured or interpolate), for the cohort exports."""
+    resolved = {"side": result.side, "cmc34": result.report["cmc34"]}
+    tasks = tuple(dataclasses.replace(t, qc={**t.qc, "resolved": resolved}) for t in result.tasks)
+    return dataclasses.replace(result, tasks=tasks)
+
+
 def _compute(
     run: ProcessingRun,
     captures: list[Capture],
@@ -184,6 +193,7 @@ def _compute(
         run.process_options(),
         input_checksums=run.input_checksums,
     )
+    result = _with_resolved(precision.rounded(result))  # the numbers every output carries
     timings["compute_s"] = time.perf_counter() - t
 
     progress(0.5, "Writing motions, markers and angle tables")

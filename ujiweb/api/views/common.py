@@ -55,6 +55,10 @@ class ApiViewSet(StrictQuery, viewsets.GenericViewSet):
     def params(self) -> Params:
         return Params(self.request)
 
+    @staticmethod
+    def params_of(request) -> Params:
+        return Params(request)
+
     def page(self, queryset, serializer_class, attach=None):
         """A paginated response of ``queryset`` serialized by ``serializer_class``;
         ``attach(rows)`` adds what the serializer needs to the page's rows only."""

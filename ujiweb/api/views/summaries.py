@@ -1,0 +1,169 @@
+"""Cohort summaries: one row per trial result x angle, as JSON pages, CSV or Parquet; their
+data dictionary; and aggregates of any of their statistics by group."""
+
+from __future__ import annotations
+
+from django.http import StreamingHttpResponse
+from drf_spectacular.types import OpenApiTypes
+from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
+from rest_framework.decorators import action
+from rest_framework.exceptions import ValidationError
+from rest_framework.renderers import BaseRenderer, JSONRenderer
+from rest_framework.response import Response
+
+from ujiweb.api.views.common import ApiViewSet, CSVRenderer
+from ujiweb.cohort import aggregates, exports, filters, selectors
+from ujiweb.cohort import columns as cols
+from ujiweb.cohort.dictionary import ANGLES_URL
+
+
+class ParquetRenderer(BaseRenderer):
+    """``application/vnd.apache.parquet`` (``?format=parquet``); the views stream the file."""
+
+    media_type = "application/vnd.apache.parquet"
+    format = "parquet"
+    charset = None
+
+    def render(self, data, accepted_media_type=None, renderer_context=None):
+        return data
+
+
+FORMAT = OpenApiParameter(
+    "format",
+    str,
+    enum=["json", "csv", "parquet"],
+    description="json: pages of rows (default); csv and parquet: every row, streamed.",
+)
+TABLES = [JSONRenderer, CSVRenderer, ParquetRenderer]
+FILES = {
+    (200, "text/csv"): OpenApiTypes.BINARY,
+    (200, "application/vnd.apache.parquet"): OpenApiTypes.BINARY,
+}
+GROUP_BY = OpenApiParameter(
+    "group_by",
+    str,
+    required=True,
+    description=f"Comma-separated columns: any of {', '.join(cols.GROUPABLE)}.",
+)
+STATISTIC = OpenApiParameter(
+    "statistic", str, required=True, enum=list(cols.STATISTICS), description="The column."
+)
+
+
+def table_response(request, columns, values, name: str, kind: str):
+    """Every row of ``values`` streamed as CSV or Parquet, as the request asked."""
+    blocks = exports.csv_rows(values)
+    if request.accepted_renderer.format == "parquet":
+        body = exports.parquet_stream(columns, blocks, query=request.GET.urlencode(), kind=kind)
+        response = StreamingHttpResponse(body, content_type=ParquetRenderer.media_type)
+        filename = f"{name}.parquet"
+    else:
+        response = StreamingHttpResponse(
+            exports.csv_stream(columns, blocks), content_type="text/csv; charset=utf-8"
+        )
+        filename = f"{name}.csv"
+    response["Content-Disposition"] = f'attachment; filename="{filename}"'
+    response["Link"] = f'<{ANGLES_URL}>; rel="describedby"'
+    return response
+
+
+def json_page(view, columns, values):
+    """A page of ``values`` (fields ``c_<column>``) as JSON rows named after the columns."""
+    rows = view.paginate_queryset(values)
+    names = [c.name for c in columns]
+    data = [{n: row[f"c_{n}"] for n in names} for row in rows]
+    return view.get_paginated_response(data)
+
+
+@extend_schema_view(
+    list=extend_schema(
+        summary="Cohort summaries: one row per trial result and angle",
+        responses={200: OpenApiTypes.OBJECT, **FILES},
+    ),
+)
+class SummaryViewSet(ApiViewSet):
+    """Summaries of every angle of every trial you may read (the newest succeeded run of
+    each session unless run= pins others), with the trial's metadata: as JSON pages, or
+    whole as CSV or Parquet. The columns are described at summaries/dictionary/ and the
+    angles at angles/."""
+
+    http_method_names = ["get", "head", "options"]
+    renderer_classes = TABLES
+    query = {
+        "list": [*filters.PARAMETERS, FORMAT],
+        "aggregate": [*filters.PARAMETERS, GROUP_BY, STATISTIC],
+    }
+
+    def list(self, request):
+        f = filters.parse(request.query_params)
+        values = selectors.summary_values(selectors.summaries(request.user, f))
+        columns = cols.TRIAL + cols.SUMMARY
+        if request.accepted_renderer.format in ("csv", "parquet"):
+            return table_response(request, columns, values, "summaries", "summaries")
+        return json_page(self, columns, values)
+
+    @extend_schema(
+        summary="The columns of the cohort exports: type, units, meaning",
+        responses={200: OpenApiTypes.OBJECT},
+    )
+    @action(detail=False, methods=["get"], renderer_classes=[JSONRenderer])
+    def dictionary(self, request):
+        def records(columns):
+            return [c.record() for c in columns]
+
+        return Response(
+            {
+                "angles": ANGLES_URL,
+                "trial": records(cols.TRIAL),
+                "summaries": records(cols.SUMMARY),
+                "event_values": records(cols.EVENT_VALUE),
+                "curves": records(cols.CURVE),
+                "aggregates": records(cols.AGGREGATE_STATS),
+                "numbers": (
+                    "Angle samples are stored rounded to 4 decimals (0.0001 deg); statistics "
+                    "computed from them are kept as computed (float64). CSV, JSON and Parquet "
+                    "carry the same float64 values."
+                ),
+                "aggregate_weighting": (
+                    "Subjects weigh equally: within a group each subject's trials are "
+                    "averaged first; mean, sd, median, min and max are over the subject means."
+                ),
+            }
+        )
+
+    @extend_schema(
+        summary="Statistics of a summaries column by group (subjects weigh equally)",
+        responses={200: OpenApiTypes.OBJECT},
+    )
+    @action(detail=False, methods=["get"], renderer_classes=[JSONRenderer])
+    def aggregate(self, request):
+        group_by, statistic = aggregate_params(request, cols.STATISTICS)
+        f = filters.parse(request.query_params)
+        rows = aggregates.subject_means(
+            selectors.summaries(request.user, f),
+            selectors.summary_expressions(),
+            group_by,
+            statistic,
+        )
+        result = aggregates.aggregate(rows, group_by, statistic)
+        return Response({"group_by": list(group_by), "statistic": statistic, "rows": result.rows})
+
+
+def aggregate_params(request, statistics) -> tuple[tuple[str, ...], str]:
+    p = ApiViewSet.params_of(request)
+    group_by = tuple(p.words("group_by") or ())
+    if not group_by:
+        raise ValidationError({"group_by": [f"give one or more of {', '.join(cols.GROUPABLE)}"]})
+    for name in group_by:
+        if name not in cols.GROUPABLE:
+            raise ValidationError(
+                {
+                    "group_by": [
+                        f"{name!r} is no column to group by; one of {', '.join(cols.GROUPABLE)}"
+                    ]
+                }
+            )
+    statistic = p.choice("statistic", list(statistics))
+    if statistic is None:
+        raise ValidationError({"statistic": [f"give one of {', '.join(statistics)}"]})
+    return group_by, statistic

@@ -1,0 +1,173 @@
+"""Cohort rows as CSV or Parquet, streamed: the server holds one block of rows at a time.
+
+On PostgreSQL the database writes the CSV itself (``COPY (query) TO STDOUT``), read here in
+blocks as they come; elsewhere (SQLite in development) the rows are read with a server-side
+iterator and written with :mod:`csv`. Floats are printed with the shortest text that reads
+back as the same float64 (PostgreSQL's default since version 12, Python's ``repr``).
+
+Parquet is made *from that CSV stream*: pyarrow reads it block by block with the column
+types of :mod:`ujiweb.cohort.columns` and writes each block as a row group, so the two
+formats carry the same numbers by construction. The Parquet file's metadata holds the data
+dictionary (``ujiweb.columns``: every column's type, units and meaning; also in each field's
+metadata), where the angle dictionary is, and the query that made it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+from collections.abc import Iterable, Iterator
+
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+import pyarrow.parquet as pq
+from django.db import connection, models
+
+from ujiweb.cohort.columns import TYPES, Column
+from ujiweb.cohort.dictionary import ANGLES_URL
+
+#: Bytes of CSV read per Parquet row group.
+BLOCK_BYTES = 4 << 20
+ROWS_PER_FETCH = 5000
+
+
+def csv_header(columns: Iterable[Column]) -> bytes:
+    return (",".join(c.name for c in columns) + "\n").encode()
+
+
+def csv_rows(values: models.QuerySet) -> Iterator[bytes]:
+    """The CSV text (no header) of ``values`` (a ``values()`` queryset whose fields are the
+    columns, in order), in blocks."""
+    if connection.vendor == "postgresql":
+        yield from _copy(values)
+    else:
+        yield from _python_csv(values)
+
+
+def _copy(values: models.QuerySet) -> Iterator[bytes]:
+    sql, params = values.query.sql_with_params()
+    connection.ensure_connection()
+    raw = connection.connection
+    with raw.cursor() as cursor:
+        with cursor.copy(f"COPY ({sql}) TO STDOUT WITH (FORMAT csv)", params) as copy:
+            for block in copy:
+                yield bytes(block)
+
+
+def _python_csv(values: models.QuerySet) -> Iterator[bytes]:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    rows = values.values_list(*values.query.values_select, *values.query.annotation_select)
+    for i, row in enumerate(rows.iterator(chunk_size=ROWS_PER_FETCH), start=1):
+        writer.writerow(["" if v is None else v for v in row])
+        if i % ROWS_PER_FETCH == 0:
+            yield buffer.getvalue().encode()
+            buffer.seek(0)
+            buffer.truncate()
+    if buffer.tell():
+        yield buffer.getvalue().encode()
+
+
+def csv_stream(columns: tuple[Column, ...], blocks: Iterable[bytes]) -> Iterator[bytes]:
+    yield csv_header(columns)
+    yield from blocks
+
+
+class _BlockReader(io.RawIOBase):
+    """A readable file over an iterator of byte blocks (what pyarrow's CSV reader reads)."""
+
+    def __init__(self, blocks: Iterable[bytes]):
+        self._blocks = iter(blocks)
+        self._left = b""
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer) -> int:
+        while not self._left:
+            try:
+                self._left = next(self._blocks)
+            except StopIteration:
+                return 0
+        n = min(len(buffer), len(self._left))
+        buffer[:n] = self._left[:n]
+        self._left = self._left[n:]
+        return n
+
+
+class _Collector:
+    """A writable sink whose bytes are taken away after each row group."""
+
+    def __init__(self):
+        self.parts: list[bytes] = []
+        self.closed = False
+        self.position = 0
+
+    def write(self, data) -> int:
+        self.parts.append(bytes(data))
+        self.position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self.closed = True
+
+    def take(self) -> bytes:
+        out, self.parts = b"".join(self.parts), []
+        return out
+
+
+def arrow_schema(columns: tuple[Column, ...], *, query: str = "", kind: str = "") -> pa.Schema:
+    fields = [
+        pa.field(
+            c.name,
+            getattr(pa, TYPES[c.type])(),
+            metadata={"type": c.type, "units": c.units, "meaning": c.meaning},
+        )
+        for c in columns
+    ]
+    meta = {
+        "ujiweb.export": kind,
+        "ujiweb.columns": json.dumps([c.record() for c in columns]),
+        "ujiweb.angles": ANGLES_URL,
+        "ujiweb.query": query,
+    }
+    return pa.schema(fields, metadata=meta)
+
+
+def parquet_stream(
+    columns: tuple[Column, ...], blocks: Iterable[bytes], *, query: str = "", kind: str = ""
+) -> Iterator[bytes]:
+    """A Parquet file of the CSV text ``blocks`` (no header), one row group per block read."""
+    schema = arrow_schema(columns, query=query, kind=kind)
+    sink = _Collector()
+    blocks = iter(blocks)
+    first = next((b for b in blocks if b), None)
+    if first is None:  # no rows: pyarrow's reader refuses an empty text
+        with pq.ParquetWriter(sink, schema, compression="zstd") as writer:
+            writer.write_table(schema.empty_table())
+        yield sink.take()
+        return
+    reader = pa_csv.open_csv(
+        _BlockReader(itertools.chain([first], blocks)),
+        read_options=pa_csv.ReadOptions(
+            column_names=[c.name for c in columns], block_size=BLOCK_BYTES, use_threads=False
+        ),
+        convert_options=pa_csv.ConvertOptions(
+            column_types={f.name: f.type for f in schema},
+            strings_can_be_null=True,
+            quoted_strings_can_be_null=True,
+        ),
+    )
+    with pq.ParquetWriter(sink, schema, compression="zstd") as writer:
+        for batch in reader:
+            writer.write_batch(batch)
+            yield sink.take()
+    yield sink.take()
