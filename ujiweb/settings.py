@@ -126,6 +126,7 @@ INSTALLED_APPS = [
     "ujiweb.sharing",
     "ujiweb.studies",
     "ujiweb.processing",
+    "ujiweb.events",
     "ujiweb.audit",
     "ujiweb.api",
 ]

@@ -5,7 +5,16 @@ from drf_spectacular.views import SpectacularAPIView, SpectacularRedocView, Spec
 from rest_framework.routers import SimpleRouter
 
 from ujiweb.api.errors import not_found
-from ujiweb.api.views import labs, reference, runs, sessions, subjects, summaries, trials
+from ujiweb.api.views import (
+    events,
+    labs,
+    reference,
+    runs,
+    sessions,
+    subjects,
+    summaries,
+    trials,
+)
 
 router = SimpleRouter()
 router.register("labs", labs.LabViewSet, basename="lab")
@@ -17,11 +26,13 @@ router.register("files", runs.FileViewSet, basename="file")
 router.register("angles", reference.AngleViewSet, basename="angle")
 router.register("consortia", reference.ConsortiumViewSet, basename="consortium")
 router.register("summaries", summaries.SummaryViewSet, basename="summary")
+router.register("event-values", events.EventValueViewSet, basename="event-value")
 
 app_name = "api"
 
 urlpatterns = [
     path("v1/me/", labs.MeView.as_view(), name="me"),
+    path("v1/trials/<str:id>/events/", events.TrialEventsView.as_view(), name="trial-events"),
     path("v1/", include(router.urls)),
     path("schema/", SpectacularAPIView.as_view(), name="schema"),
     path("docs/", SpectacularSwaggerView.as_view(url_name="api:schema"), name="docs"),

@@ -15,6 +15,7 @@ from django.db.models.functions import Cast, Coalesce, ExtractYear
 
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort.filters import Filters, _iexact_any
+from ujiweb.events.models import EventValue
 from ujiweb.labs import policy
 from ujiweb.labs.policy import Action
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
@@ -227,8 +228,35 @@ def summaries(user, f: Filters) -> models.QuerySet[AngleSummary]:
 
 
 def summary_values(qs: models.QuerySet[AngleSummary]) -> models.QuerySet:
-    """``qs`` as rows of the summaries columns (``values()`` named after the columns)."""
-    expressions = summary_expressions()
+    """``qs`` as rows of the summaries columns (``values()`` fields ``c_<column>``)."""
+    return named_values(qs, summary_expressions())
+
+
+def event_value_expressions() -> dict[str, models.Expression]:
+    """Column name -> expression of every event-values column, on EventValue."""
+    out = trial_expressions("trial_result__")
+    out |= {
+        "event": models.F("event__name"),
+        "event_frame": models.F("event__frame"),
+        "angle": models.F("angle"),
+        "group": models.F("group"),
+        "units": _text("deg"),
+        "value": models.F("value"),
+    }
+    assert list(out) == cols.names(cols.TRIAL + cols.EVENT_VALUE)
+    return out
+
+
+def event_values(user, f: Filters, events: tuple[str, ...] = ()) -> models.QuerySet[EventValue]:
+    """The event-values rows (filtered, ordered), optionally of the events named ``events``."""
+    qs = EventValue.objects.filter(trial_result__in=results_for(user, f).values("pk"))
+    if events:
+        qs = qs.filter(event__name__in=events)
+    return angle_rows(qs, f).order_by(*_order("trial_result__"), "event__frame", "event_id", "id")
+
+
+def named_values(qs: models.QuerySet, expressions: dict[str, models.Expression]):
+    """``qs`` as rows of ``expressions`` (``values()`` fields ``c_<column>``)."""
     # Column names such as "group" or "mean" are also lookups or fields: alias them first.
     return qs.annotate(**{f"c_{k}": v for k, v in expressions.items()}).values(
         *(f"c_{k}" for k in expressions)

@@ -14,6 +14,8 @@ from django.db import transaction
 from kinematics.options import ProcessOptions
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
+from ujiweb.events import rules as event_rules
+from ujiweb.events.models import LEGACY
 from ujiweb.problems import Problem, Refused
 from ujiweb.processing import services as processing
 from ujiweb.processing.models import ProcessingRun
@@ -27,11 +29,22 @@ def set_event_frame(*, user, trial: Trial, frame: int | None) -> Trial:
     The summaries of every existing result of the trial are updated at once.
     """
     policy.require(user, Action.CONTRIBUTE, trial)
+    _check_event_frame(trial, frame)
     with transaction.atomic():
         trial.event_frame = frame
         trial.save(update_fields=["event_frame"])
         processing.update_event_values(trial)
     return trial
+
+
+def _check_event_frame(trial: Trial, frame: int | None) -> None:
+    """A frame outside the capture is refused, with the capture's range."""
+    if frame is None:
+        return
+    wrong = event_rules.problems(trial, {LEGACY: frame})
+    if wrong:
+        key = f"trials.{trial.position}"
+        raise Refused([Problem(key, "", message) for _, message in wrong])
 
 
 def update_session(*, user, session: Session, **changes) -> Session:
@@ -114,6 +127,8 @@ def update_trial(*, user, trial: Trial, **changes) -> Trial:
         problems.append(Problem(key, "", "The object name is longer than 200 characters."))
     if problems:
         raise Refused(problems)
+    if merged["event_frame"] != trial.event_frame:
+        _check_event_frame(trial, merged["event_frame"])
     event_changed = merged["event_frame"] != trial.event_frame
     with transaction.atomic():
         for name in _TRIAL_LABELS:
