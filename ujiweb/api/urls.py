@@ -6,6 +6,7 @@ from rest_framework.routers import SimpleRouter
 
 from ujiweb.api.errors import not_found
 from ujiweb.api.views import (
+    curves,
     events,
     labs,
     reference,
@@ -27,6 +28,7 @@ router.register("angles", reference.AngleViewSet, basename="angle")
 router.register("consortia", reference.ConsortiumViewSet, basename="consortium")
 router.register("summaries", summaries.SummaryViewSet, basename="summary")
 router.register("event-values", events.EventValueViewSet, basename="event-value")
+router.register("curves", curves.CurveViewSet, basename="curve")
 
 app_name = "api"
 

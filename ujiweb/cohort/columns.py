@@ -199,3 +199,13 @@ BY_NAME: dict[str, Column] = {c.name: c for c in (*TRIAL, *SUMMARY, *EVENT_VALUE
 
 def names(cols: tuple[Column, ...]) -> list[str]:
     return [c.name for c in cols]
+
+
+#: Columns of an aggregate of curves, after the grouping columns.
+CURVE_AGGREGATE: tuple[Column, ...] = (
+    BY_NAME["angle"],
+    BY_NAME["percent"],
+    _c("mean", "number", "Mean over subjects of their mean curve at this instant.", _DEG),
+    _c("sd", "number", "Sample SD (n - 1) of the subject means at this instant.", _DEG),
+    _c("n", "integer", "Subjects with a value at this instant."),
+)

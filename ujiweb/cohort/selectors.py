@@ -261,3 +261,13 @@ def named_values(qs: models.QuerySet, expressions: dict[str, models.Expression])
     return qs.annotate(**{f"c_{k}": v for k, v in expressions.items()}).values(
         *(f"c_{k}" for k in expressions)
     )
+
+
+def curve_angles(f: Filters) -> tuple[str, ...]:
+    """The angles a curves request asks for: ``angle=``, else those of ``group=``, else all,
+    in the dictionary's order when chosen by group."""
+    from kinematics import angles
+
+    if f.angle:
+        return tuple(a for a in f.angle if not f.group or angles.BY_NAME[a].group in f.group)
+    return tuple(a.name for a in angles.ALL_ANGLES if not f.group or a.group in f.group)

@@ -1,0 +1,212 @@
+"""Time-normalised curves: each trial's angles resampled to ``points`` instants from its
+``start`` event to its ``end`` event (the first and the last frame when not given).
+
+Instant ``k`` lies at frame position ``start + k / (points - 1) * (end - start)``; its value
+is the linear interpolation of the two captured frames around it, and missing (NaN) when one
+of them is: nothing is invented across a gap. ``percent`` runs from 0 to 100.
+
+A trial without the ``start`` or ``end`` event, or whose end is not after its start, is left
+out and counted (``left_out``), never dropped silently. Aggregates average each subject's
+curves of a group first, then take the mean, SD (n - 1) and count of subjects at each
+instant over the subject means.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections import defaultdict
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from django.core.files.storage import default_storage
+from django.db import models
+
+from kinematics import angles
+from ujiweb.cohort import columns as cols
+from ujiweb.cohort import selectors
+from ujiweb.cohort.aggregates import _plain
+from ujiweb.cohort.filters import Filters
+from ujiweb.events.models import TrialEvent
+from ujiweb.processing import formats
+
+MAX_POINTS = 1001
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Which trials a curves request covers, before any archive is read."""
+
+    rows: list[dict]  # trial columns + "_pk", "_trial", "_file", "_start", "_end"
+    left_out: int
+    angles: tuple[str, ...]
+    points: int
+
+    @property
+    def count(self) -> int:
+        return len(self.rows) * len(self.angles) * self.points
+
+
+def resample(frames: np.ndarray, values: np.ndarray, start: float, end: float, points: int):
+    """``values`` (n_frames, k) at ``points`` instants from frame number ``start`` to ``end``
+    -> (points, k), NaN where a neighbouring frame is missing."""
+    first = int(frames[0])
+    position = np.linspace(start - first, end - first, points)
+    n = values.shape[0]
+    lo = np.clip(np.floor(position).astype(np.int64), 0, n - 1)
+    hi = np.minimum(lo + 1, n - 1)
+    w = (position - lo)[:, None]
+    below, above = values[lo], values[hi]
+    mixed = below * (1.0 - w) + above * w
+    # On a frame exactly, its own value: the neighbour's weight is 0, even if it is NaN.
+    return np.where(w == 0.0, below, mixed)
+
+
+def plan(user, f: Filters, *, start: str | None, end: str | None, points: int) -> Plan:
+    results = selectors.results_for(user, f).order_by(*selectors._order(""), "pk")
+    expressions = selectors.trial_expressions()
+    rows = list(
+        results.annotate(**{f"c_{k}": v for k, v in expressions.items()})
+        .annotate(_file=models.F("angles__file"), _trial=models.F("trial_id"))
+        .values("pk", "_trial", "_file", *(f"c_{k}" for k in expressions))
+    )
+    wanted = [name for name in (start, end) if name]
+    events: dict[int, dict[str, int]] = defaultdict(dict)
+    if wanted:
+        for trial, name, frame in TrialEvent.objects.filter(
+            trial__in=[r["_trial"] for r in rows], name__in=wanted
+        ).values_list("trial_id", "name", "frame"):
+            events[trial][name] = frame
+    kept, left_out = [], 0
+    for r in rows:
+        have = events.get(r["_trial"], {})
+        s = have.get(start) if start else None
+        e = have.get(end) if end else None
+        if (
+            (start and s is None)
+            or (end and e is None)
+            or (s is not None and e is not None and e <= s)
+        ):
+            left_out += 1
+            continue
+        r["_start"], r["_end"] = s, e
+        kept.append(r)
+    names = selectors.curve_angles(f)
+    return Plan(kept, left_out, names, points)
+
+
+def _open(row: dict) -> formats.AngleColumns:
+    with default_storage.open(row["_file"], "rb") as fh:
+        return formats.read_angle_columns(fh.read())
+
+
+def trial_curves(row: dict, names: tuple[str, ...], points: int) -> np.ndarray:
+    """(points, len(names)) of one planned trial; an angle the result lacks is all NaN."""
+    table = _open(row)
+    start = row["_start"] if row["_start"] is not None else int(table.frames[0])
+    end = row["_end"] if row["_end"] is not None else int(table.frames[-1])
+    position = {n: i for i, n in enumerate(table.names)}
+    values = np.full((table.values.shape[0], len(names)), np.nan)
+    for j, name in enumerate(names):
+        if name in position:
+            values[:, j] = table.values[:, position[name]]
+    if values.shape[0] == 0:
+        return np.full((points, len(names)), np.nan)
+    return resample(np.asarray(table.frames), values, start, end, points)
+
+
+def percents(points: int) -> np.ndarray:
+    return np.linspace(0.0, 100.0, points)
+
+
+def iter_rows(p: Plan, offset: int = 0, limit: int | None = None) -> Iterator[dict]:
+    """The long rows (dicts named after the columns) from row ``offset``, at most ``limit``."""
+    per_trial = len(p.angles) * p.points
+    if per_trial == 0:
+        return
+    end = p.count if limit is None else min(p.count, offset + limit)
+    pct = percents(p.points)
+    group = {a: cols_group(a) for a in p.angles}
+    for t in range(offset // per_trial, -(-end // per_trial)):
+        row = p.rows[t]
+        meta = {c.name: row[f"c_{c.name}"] for c in cols.TRIAL}
+        curves = trial_curves(row, p.angles, p.points)
+        for j, name in enumerate(p.angles):
+            for k in range(p.points):
+                i = t * per_trial + j * p.points + k
+                if offset <= i < end:
+                    v = curves[k, j]
+                    yield {
+                        **meta,
+                        "angle": name,
+                        "group": group[name],
+                        "units": "deg",
+                        "percent": float(pct[k]),
+                        "value": None if np.isnan(v) else float(v),
+                    }
+
+
+def cols_group(name: str) -> str:
+    entry = angles.BY_NAME.get(name)
+    return entry.group if entry else ""
+
+
+def csv_blocks(p: Plan) -> Iterator[bytes]:
+    """The CSV text (no header) of every row, one trial at a time."""
+    pct = [repr(float(x)) for x in percents(p.points)]
+    for row in p.rows:
+        buffer = io.StringIO()
+        csv.writer(buffer, lineterminator="").writerow(
+            ["" if row[f"c_{c.name}"] is None else row[f"c_{c.name}"] for c in cols.TRIAL]
+        )
+        prefix = buffer.getvalue()
+        curves = trial_curves(row, p.angles, p.points)
+        lines = []
+        for j, name in enumerate(p.angles):
+            head = f"{prefix},{name},{cols_group(name)},deg,"
+            lines += [
+                f"{head}{pct[k]},{'' if np.isnan(v) else repr(float(v))}\n"
+                for k, v in enumerate(curves[:, j])
+            ]
+        yield "".join(lines).encode()
+
+
+def aggregate(p: Plan, group_by: tuple[str, ...]) -> list[dict]:
+    """Mean, SD and n of subjects per group, angle and percent (subjects weigh equally)."""
+    sums: dict[tuple, np.ndarray] = {}
+    counts: dict[tuple, np.ndarray] = {}
+    for row in p.rows:
+        curves = trial_curves(row, p.angles, p.points)
+        key = (tuple(row[f"c_{g}"] for g in group_by), row["c_subject_id"])
+        valid = ~np.isnan(curves)
+        sums[key] = sums.get(key, 0) + np.where(valid, curves, 0.0)
+        counts[key] = counts.get(key, 0) + valid
+    by_group: dict[tuple, list[np.ndarray]] = defaultdict(list)
+    for (group, _), total in sums.items():
+        with np.errstate(invalid="ignore", divide="ignore"):
+            by_group[group].append(total / counts[(group, _)])
+    out = []
+    pct = percents(p.points)
+    for group in sorted(by_group, key=lambda k: tuple((v is None, str(v)) for v in k)):
+        stack = np.stack(by_group[group])  # (subjects, points, angles)
+        valid = ~np.isnan(stack)
+        n = valid.sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(n > 0, np.nansum(stack, axis=0) / np.maximum(n, 1), np.nan)
+            dev = np.where(valid, stack - mean, 0.0)
+            sd = np.where(n > 1, np.sqrt((dev**2).sum(axis=0) / np.maximum(n - 1, 1)), np.nan)
+        labels = {g: _plain(v) for g, v in zip(group_by, group, strict=True)}
+        for j, name in enumerate(p.angles):
+            for k in range(p.points):
+                out.append(
+                    {
+                        **labels,
+                        "angle": name,
+                        "percent": float(pct[k]),
+                        "mean": None if np.isnan(mean[k, j]) else float(mean[k, j]),
+                        "sd": None if np.isnan(sd[k, j]) else float(sd[k, j]),
+                        "n": int(n[k, j]),
+                    }
+                )
+    return out
