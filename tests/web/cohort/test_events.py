@@ -7,8 +7,8 @@ import pytest
 
 from tests.web.cohort.conftest import stored_series
 from ujiweb.events.models import TrialEvent
-from ujiweb.processing import services as runs
 from ujiweb.processing.tasks import process_run
+from ujiweb.studies import services as runs
 
 pytestmark = pytest.mark.django_db
 

@@ -28,6 +28,7 @@ def test_one_row_per_trial_result_and_angle_with_every_column(cohort):
     first = rows["results"][0]
     assert list(first) == cols.names(cols.TRIAL + cols.SUMMARY)
     assert first["units"] == "deg" and first["quality"] == ""
+    assert first["side"] == "right" and first["cmc34"] in ("measured", "interpolate")
     assert first["rom"] == pytest.approx(first["maximum"] - first["minimum"], abs=1e-12)
     assert {r["lab"] for r in rows["results"]} == {"Lab A", "Lab B"}
 
