@@ -19,10 +19,13 @@ Made-up ids of every kind are missing for everybody, owners included.
 from __future__ import annotations
 
 import datetime as dt
+import io
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 from django.test import Client
 from django.urls import reverse
@@ -31,6 +34,7 @@ from rest_framework.test import APIClient
 
 from ujiweb.api import services as tokens
 from ujiweb.audit.models import AuditAction, AuditEvent
+from ujiweb.events import services as events
 from ujiweb.labs.models import Consortium, Role
 from ujiweb.processing.tasks import process_run
 from ujiweb.sharing import services as sharing
@@ -94,6 +98,9 @@ def api(path: str):
 
 
 NOTE = {"notes": "n"}
+AGGREGATE = "summaries/aggregate/?group_by=trial_id&statistic=mean"
+CURVE_AGGREGATE = "curves/?points=3&aggregate=trial_id"
+EVENTS = {"events": {"onset": 10}}  # what the world has already: every try leaves it so
 BOGUS = {"visibility": "private", "release_to": "public"}
 TRIES = [
     # pages
@@ -130,11 +137,23 @@ TRIES = [
     Try("API session list", "api-list", "view", "get", api("sessions/")),
     Try("API trial list", "api-list", "view", "get", api("trials/")),
     Try("API subject list", "api-list", "view", "get", api("subjects/")),
+    # Cohort rows: exactly the rows of the trials the persona reads (here: the one trial or none).
+    Try("API summaries", "api-rows", "view", "get", api("summaries/?angle=mcp2_flexion")),
+    Try("API summaries CSV", "api-rows", "view", "get", api("summaries/?format=csv")),
+    Try("API summaries Parquet", "api-rows", "view", "get", api("summaries/?format=parquet")),
+    Try("API aggregate", "api-rows", "view", "get", api(AGGREGATE)),
+    Try("API event values", "api-rows", "view", "get", api("event-values/?format=csv")),
+    Try("API curves", "api-rows", "view", "get", api("curves/?angle=mcp2_flexion&points=3")),
+    Try("API curves Parquet", "api-rows", "view", "get", api("curves/?points=3&format=parquet")),
+    Try("API curve aggregate", "api-rows", "view", "get", api(CURVE_AGGREGATE)),
+    Try("API trial events", "api", "view", "get", api("trials/{trial}/events/")),
+    Try("Explore page", "page-rows", "view", "get", lambda w: reverse("web:explore-counts")),
     # API changes
     Try("API edit session", "api", "contribute", "patch", api("sessions/{session}/"), NOTE),
     Try("API edit trial", "api", "contribute", "patch", api("trials/{trial}/"), {"label": "x"}),
     Try("API edit subject", "api", "contribute", "patch", api("subjects/{subject}/"), NOTE),
     Try("API reprocess", "api", "contribute", "post", api("sessions/{session}/reprocess/"), {}),
+    Try("API set events", "api", "contribute", "put", api("trials/{trial}/events/"), EVENTS),
     # A visibility the service refuses (422): the permission is decided before the value.
     Try("API visibility", "api", "share", "post", api("sessions/{session}/visibility/"), BOGUS),
     Try("API deletion plan", "api", "delete", "get", api("sessions/{session}/deletion/")),
@@ -159,7 +178,31 @@ def outcome(try_: Try, response, world) -> str:
     if try_.channel == "api-list":
         ids = {row["id"] for row in response.json()["results"]}
         return "allowed" if ids & world["listed"] else "missing"
+    if try_.channel.endswith("-rows"):
+        trials = rows_of(response)
+        if trials is None:  # counts only (the Explore page's)
+            count = response.json()["trials"]
+            return "allowed" if count == 1 else "missing" if count == 0 else f"{count} trials"
+        if trials == {str(world["trial"])}:
+            return "allowed"
+        return "missing" if not trials else f"rows of other trials: {trials}"
     return "allowed"
+
+
+def rows_of(response) -> set[str] | None:
+    """The trial ids of a cohort response's rows (JSON pages, aggregates, CSV, Parquet)."""
+    kind = response["Content-Type"]
+    if kind.startswith("application/vnd.apache.parquet"):
+        data = b"".join(response.streaming_content)
+        return set(pq.read_table(io.BytesIO(data), columns=["trial_id"])["trial_id"].to_pylist())
+    if kind.startswith("text/csv"):
+        data = b"".join(response.streaming_content)
+        return set(pd.read_csv(io.BytesIO(data), usecols=["trial_id"])["trial_id"].astype(str))
+    body = response.json()
+    if "trials" in body and "results" not in body:
+        return None
+    rows = body.get("results", body.get("rows", []))
+    return {str(row["trial_id"]) for row in rows}
 
 
 @pytest.fixture
@@ -174,6 +217,7 @@ def world(make_user, make_lab, submit, sent):
     session = submit(users["manager"], lab_a, code="A01")
     process_run.apply(args=[sent[-1]])
     trial = session.trials.get()
+    events.set_events(user=users["manager"], trial=trial, events=EVENTS["events"])
     result = trial.results.get()
     clients = {}
     for name in PERSONAS:
@@ -255,7 +299,7 @@ def test_made_up_ids_are_missing_for_everybody(world):
     wrong = []
     for persona in ORDER:
         for try_ in TRIES:
-            if try_.channel == "api-list":
+            if try_.channel == "api-list" or try_.channel.endswith("-rows"):
                 continue
             want = "login" if persona == "anonymous" else "missing"
             got = outcome(try_, send(world, persona, try_, made_up), world)

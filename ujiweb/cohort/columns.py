@@ -187,9 +187,7 @@ AGGREGATE_STATS: tuple[Column, ...] = (
 
 #: Columns an aggregate may group by.
 GROUPABLE = tuple(
-    c.name
-    for c in (*TRIAL, *ANGLE)
-    if c.name not in ("units", "trial_id", "run_id", "hand_length_mm", "hand_breadth_mm")
+    c.name for c in (*TRIAL, *ANGLE) if c.name not in ("units", "hand_length_mm", "hand_breadth_mm")
 )
 #: Columns of the summaries an aggregate may take as its statistic.
 STATISTICS = tuple(c.name for c in SUMMARY if c.type in ("number", "integer"))

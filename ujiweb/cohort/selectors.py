@@ -271,3 +271,12 @@ def curve_angles(f: Filters) -> tuple[str, ...]:
     if f.angle:
         return tuple(a for a in f.angle if not f.group or angles.BY_NAME[a].group in f.group)
     return tuple(a.name for a in angles.ALL_ANGLES if not f.group or a.group in f.group)
+
+
+def counts(user, f: Filters) -> dict[str, int]:
+    """How many labs, subjects and trials the trial filters of ``f`` match."""
+    return results_for(user, f).aggregate(
+        labs=models.Count(_SUBJECT + "lab", distinct=True),
+        subjects=models.Count(_SUBJECT[: -len("__")], distinct=True),
+        trials=models.Count("trial", distinct=True),
+    )

@@ -1,7 +1,7 @@
 from django.contrib.auth import views as auth
 from django.urls import path
 
-from ujiweb.web.views import dashboard, labs, manage, sessions, tokens, trials, upload
+from ujiweb.web.views import dashboard, explore, labs, manage, sessions, tokens, trials, upload
 
 app_name = "web"
 
@@ -19,6 +19,8 @@ urlpatterns = [
     path("account/tokens/", tokens.tokens, name="tokens"),
     path("account/tokens/<uuid:token_id>/revoke/", tokens.token_revoke, name="token-revoke"),
     path("upload/", upload.upload, name="upload"),
+    path("explore/", explore.explore, name="explore"),
+    path("explore/counts.json", explore.explore_counts, name="explore-counts"),
     path("sessions/<uuid:session_id>/", sessions.session_detail, name="session"),
     path("sessions/<uuid:session_id>/status.json", sessions.session_status, name="session-status"),
     path("sessions/<uuid:session_id>/rerun/", sessions.session_rerun, name="session-rerun"),
