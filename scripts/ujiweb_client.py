@@ -9,6 +9,9 @@ Usage::
     export UJIWEB_URL=https://ujihand.example.org UJIWEB_TOKEN=uji_...
     python ujiweb_client.py --lab "Hand Lab" --manifest captures/manifest.csv --out bundles/
 
+``python ujiweb_client.py export summaries|curves|event-values [name=value ...] --format
+csv|parquet --out FILE`` exports cohort rows instead (see ``ujiweb_export.py``).
+
 What it does, in order:
 
 1. reads the manifest (below) and checks every row, naming the line of each problem;
@@ -379,6 +382,13 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["export"]:
+        # The export command lives in the script next to this one (ujiweb_export.py).
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import ujiweb_export
+
+        return ujiweb_export.main(argv[1:])
     args = parse_args(argv)
     try:
         sessions = read_manifest(args.manifest)
