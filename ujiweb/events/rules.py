@@ -28,6 +28,8 @@ def problems(trial: Trial, events: dict[str, int]) -> list[tuple[str, str]]:
             out.append((name, f"The event name {name[:40]!r} is not {NAME_RULE}."))
         elif isinstance(frame, bool) or not isinstance(frame, int):
             out.append((name, f"The frame of event {name!r} must be a whole frame number."))
+        elif span is None and not -(2**31) <= frame < 2**31:
+            out.append((name, f"The frame of event {name!r} is no frame number: {frame}."))
         elif span is not None and not span[0] <= frame <= span[1]:
             out.append(
                 (

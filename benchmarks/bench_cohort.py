@@ -1,0 +1,269 @@
+"""Cohort queries on a pooled database: summaries streamed as CSV and Parquet, an aggregate
+over everything, and time-normalised curves.
+
+One simulated session is uploaded and processed through the application's services (its
+angle archive and 61 summaries are the template); then ``--trials`` trials are added as
+rows (sessions of three labs: the user's own, one sharing every session with the user, one
+public, so every row goes through the sharing rules) with their summary rows, 61 per trial,
+loaded with PostgreSQL's COPY. ``--archives`` distinct copies of the archive are stored and
+shared round-robin by the results, so that the curves read that many different files.
+
+The requests go through the whole Django stack in this process (the test client: URL
+routing, authentication, the access policy, the views) and the streamed bodies are read to
+the end; the resident memory of the process is sampled after every block. Prints, without
+asserting anything, the best of ``--repeat`` runs of:
+
+1. ``GET /api/v1/summaries/?format=csv`` and ``?format=parquet`` of every row, and how much
+   the process's resident memory grew while streaming;
+2. ``GET /api/v1/summaries/aggregate/?group_by=grasp_type,sex&statistic=rom_robust``;
+3. ``GET /api/v1/curves/?format=csv`` of about 1,000 trials x 5 angles x 101 points.
+
+The database is a fresh PostgreSQL database created on ``--postgres`` and dropped afterwards.
+
+Usage::
+
+    python benchmarks/bench_cohort.py --postgres postgres://postgres@127.0.0.1:5432/
+        [--trials 10000] [--archives 1000] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import io
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from bench_api import configure, drop_database  # noqa: E402  (after the path is set)
+
+
+def parse_args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--postgres", required=True, help="server URL; a fresh database is made")
+    p.add_argument("--trials", type=int, default=10_000)
+    p.add_argument("--archives", type=int, default=1_000)
+    p.add_argument("--repeat", type=int, default=3)
+    return p.parse_args()
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def template(work: Path):
+    """Upload and process one 2-second session; returns (user, trial, result)."""
+    from django.contrib.auth import get_user_model
+    from django.core.files.uploadedfile import SimpleUploadedFile
+    from django.core.management import call_command
+
+    from kinematics.simulate import simulate_session, write_session
+    from ujiweb.celery import app
+    from ujiweb.labs import services as labs
+    from ujiweb.labs.models import Role
+    from ujiweb.studies import services as studies
+
+    call_command("migrate", verbosity=0)
+    app.conf.task_always_eager = True
+    paths = write_session(simulate_session(seed=5, duration_s=2.0), work / "capture")
+    user = get_user_model().objects.create_user("bench", password="bench-not-secret")
+    lab = labs.create_lab(name="Own Lab")
+    labs.add_member(lab=lab, user=user, role=Role.CONTRIBUTOR)
+
+    def up(p: Path) -> SimpleUploadedFile:
+        return SimpleUploadedFile(p.name, p.read_bytes(), "text/csv")
+
+    session = studies.submit_session(
+        user=user,
+        lab=lab,
+        subject=studies.SubjectSpec(code="T0", sex="female"),
+        date=dt.date(2026, 1, 1),
+        ref1=up(paths["ref1"]),
+        ref2=up(paths["ref2"]),
+        trials=[studies.TrialUpload(file=up(paths["task"]), label="Grasp", grasp_type=1)],
+    )
+    trial = session.trials.get()
+    return user, lab, trial, trial.results.get()
+
+
+def populate(user, own, trial, result, n: int, n_archives: int) -> None:
+    from django.core.files.storage import default_storage
+    from django.db import connection, transaction
+
+    from ujiweb.labs import services as labs
+    from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+    from ujiweb.sharing.models import Visibility
+    from ujiweb.studies.models import Session, StoredFile, Subject, Trial
+
+    t0 = time.perf_counter()
+    sharer, public = labs.create_lab(name="Sharing Lab"), labs.create_lab(name="Public Lab")
+    with result.angles.file.open("rb") as f:
+        archive = f.read()
+    archives = []
+    for i in range(n_archives):
+        name = default_storage.save(f"bench/archive_{i:05d}.npz", io.BytesIO(archive))
+        archives.append(
+            StoredFile(
+                lab=own, session=trial.session, kind="angles", file=name,
+                original_name="a.npz", size=len(archive), sha256="0" * 64,
+            )
+        )  # fmt: skip
+    per_session = 10
+    with transaction.atomic():
+        StoredFile.objects.bulk_create(archives)
+        subjects, sessions = [], []
+        labs_of = [own if i % 5 < 2 else sharer if i % 5 < 4 else public for i in range(n // 10)]
+        for i, lab in enumerate(labs_of):
+            if i % 4 == 0:
+                subjects.append(
+                    Subject(lab=lab, code=f"S{i:05d}", sex=("female", "male")[i % 8 // 4],
+                            age_years=20 + i % 50, hand_length_mm=170 + i % 30)
+                )  # fmt: skip
+        Subject.objects.bulk_create(subjects)
+        pool: dict[int, list] = {}
+        for s in subjects:
+            pool.setdefault(s.lab_id, []).append(s)
+        for i, lab in enumerate(labs_of):
+            sessions.append(
+                Session(
+                    subject=pool[lab.pk][i % len(pool[lab.pk])],
+                    date=dt.date(2025, 1, 1) + dt.timedelta(days=i % 365),
+                    protocol="SHAP", ref1=trial.session.ref1, ref2=trial.session.ref2,
+                    visibility=(Visibility.LABS if lab == sharer else
+                                Visibility.PUBLIC if lab == public else Visibility.PRIVATE),
+                )
+            )  # fmt: skip
+        Session.objects.bulk_create(sessions)
+        through = Session.shared_with.through
+        through.objects.bulk_create(
+            [through(session_id=s.pk, lab_id=own.pk) for s in sessions if s.visibility == "labs"]
+        )
+        runs = ProcessingRun.objects.bulk_create(
+            [
+                ProcessingRun(
+                    session=s, status=RunStatus.SUCCEEDED, progress=1.0,
+                    parameters=result.run.parameters, code_version=result.run.code_version,
+                )
+                for s in sessions
+            ]
+        )  # fmt: skip
+        trials = Trial.objects.bulk_create(
+            [
+                Trial(session=s, position=k, file=trial.file, label=f"Task {k % 5}",
+                      grasp_type=1 + (k * 7 + j) % 33, repetition=1 + k % 3)
+                for j, s in enumerate(sessions)
+                for k in range(per_session)
+            ]
+        )  # fmt: skip
+        run_of = {r.session_id: r for r in runs}
+        results = TrialResult.objects.bulk_create(
+            [
+                TrialResult(
+                    run=run_of[t.session_id], trial=t, name=t.label, n_frames=result.n_frames,
+                    rate_hz=result.rate_hz, first_frame=result.first_frame,
+                    angles=archives[i % n_archives], qc=result.qc,
+                )
+                for i, t in enumerate(trials)
+            ]
+        )  # fmt: skip
+        fields = ["angle", "group", "minimum", "maximum", "mean", "range_of_motion", "sd",
+                  "p2_5", "p97_5", "n_valid", "n_filled"]  # fmt: skip
+        rows = list(AngleSummary.objects.filter(trial_result=result).values_list(*fields))
+        with connection.cursor() as cursor:
+            raw = cursor.cursor
+            columns = ", ".join(f'"{c}"' for c in ["trial_result_id", *fields])
+            with raw.copy(f"COPY processing_anglesummary ({columns}) FROM STDIN") as copy:
+                for k, r in enumerate(results):
+                    shift = (k % 97) / 10.0  # different numbers per trial
+                    for row in rows:
+                        a, g, lo, hi, mean, rom, sd, p2, p97, nv, nf = row
+                        if lo is not None:
+                            lo, hi, mean, p2, p97 = (
+                                lo + shift,
+                                hi + shift,
+                                mean + shift,
+                                p2 + shift,
+                                p97 + shift,
+                            )
+                        copy.write_row((r.pk, a, g, lo, hi, mean, rom, sd, p2, p97, nv, nf))
+            cursor.execute("ANALYZE")
+    total = AngleSummary.objects.count()
+    print(
+        f"{len(trials):,} trials ({total:,} summary rows) in {len(sessions):,} sessions of three "
+        f"labs, {n_archives:,} angle archives, added in {time.perf_counter() - t0:.0f} s"
+    )
+
+
+def fetch(client, url: str) -> tuple[float, int, float]:
+    """(seconds, bytes, memory growth in MB) of one request read to the end."""
+    start_rss = peak = rss_mb()
+    t0 = time.perf_counter()
+    response = client.get(url)
+    if response.status_code != 200:
+        raise SystemExit(f"{url}: {response.status_code} {response.content[:300]!r}")
+    size = 0
+    if response.streaming:
+        for block in response.streaming_content:
+            size += len(block)
+            peak = max(peak, rss_mb())
+    else:
+        size = len(response.content)
+    return time.perf_counter() - t0, size, peak - start_rss
+
+
+def measure(user, repeat: int) -> None:
+    from django.test import Client
+
+    client = Client(HTTP_HOST="127.0.0.1")
+    client.force_login(user)
+    runs = [
+        ("summaries, every row, CSV", "/api/v1/summaries/?format=csv"),
+        ("summaries, every row, Parquet", "/api/v1/summaries/?format=parquet"),
+        ("aggregate over everything (grasp_type x sex, rom_robust)",
+         "/api/v1/summaries/aggregate/?group_by=grasp_type,sex&statistic=rom_robust"),
+        ("curves, grasp types 1-4, 5 angles x 101 points, CSV",
+         "/api/v1/curves/?grasp_type=1,2,3,4&angle=mcp2_flexion,pip2_flexion,dip2_flexion,"
+         "cmc1_flexion,mcp1_flexion&format=csv"),
+        ("curves aggregated by grasp type (same trials)",
+         "/api/v1/curves/?grasp_type=1,2,3,4&angle=mcp2_flexion,pip2_flexion,dip2_flexion,"
+         "cmc1_flexion,mcp1_flexion&aggregate=grasp_type"),
+    ]  # fmt: skip
+    counts = client.get("/explore/counts.json?grasp_type=1,2,3,4").json()
+    print(f"curves cover {counts['trials']:,} trials of {counts['subjects']:,} subjects")
+    for label, url in runs:
+        best = None
+        for _ in range(repeat):
+            got = fetch(client, url)
+            best = got if best is None or got[0] < best[0] else best
+        seconds, size, grew = best
+        print(f"{label}: {seconds:.2f} s, {size / 2**20:.1f} MB, memory +{grew:.0f} MB")
+
+
+def main() -> None:
+    args = parse_args()
+    work = Path(tempfile.mkdtemp(prefix="bench-cohort-"))
+    name = None
+    try:
+        name = configure(args, work)
+        user, own, trial, result = template(work)
+        populate(user, own, trial, result, args.trials, args.archives)
+        measure(user, args.repeat)
+    finally:
+        from django.db import connections
+
+        connections.close_all()
+        if name:
+            drop_database(args.postgres, name)
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
