@@ -51,6 +51,12 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--trials", type=int, default=10_000)
     p.add_argument("--archives", type=int, default=1_000)
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument(
+        "--reuse",
+        nargs=2,
+        metavar=("DATABASE", "MEDIA"),
+        help="measure again on a database and media folder an earlier run kept (not dropped)",
+    )
     return p.parse_args()
 
 
@@ -249,6 +255,19 @@ def measure(user, repeat: int) -> None:
 
 def main() -> None:
     args = parse_args()
+    if args.reuse:
+        database, media = args.reuse
+        os.environ.update(
+            DJANGO_SETTINGS_MODULE="ujiweb.settings",
+            DATABASE_URL=f"{args.postgres.rstrip('/')}/{database}",
+            UJIWEB_MEDIA_ROOT=media,
+        )
+        import django
+        from django.contrib.auth import get_user_model
+
+        django.setup()
+        measure(get_user_model().objects.get(username="bench"), args.repeat)
+        return
     work = Path(tempfile.mkdtemp(prefix="bench-cohort-"))
     name = None
     try:

@@ -14,7 +14,6 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
-from django.db import models
 
 from ujiweb.cohort import columns as cols
 
@@ -26,24 +25,8 @@ class Aggregate:
     rows: list[dict]
 
 
-def subject_means(
-    qs: models.QuerySet, expressions: dict[str, models.Expression], group_by, statistic: str
-) -> models.QuerySet:
-    """One row per group and subject of ``qs`` (rows of the summaries or event values):
-    the group's columns, ``subject``, ``lab``, ``value`` (the subject's mean), ``trials``."""
-    keys = {f"g{i}": expressions[name] for i, name in enumerate(group_by)}
-    return (
-        qs.order_by()
-        .annotate(_stat=expressions[statistic])
-        .filter(_stat__isnull=False)
-        .annotate(**keys, subject=expressions["subject_id"], lab_key=expressions["lab_id"])
-        .values(*keys, "subject", "lab_key")
-        .annotate(value=models.Avg("_stat"), trials=models.Count("trial_result", distinct=True))
-    )
-
-
 def aggregate(rows, group_by: tuple[str, ...], statistic: str) -> Aggregate:
-    """The group statistics of the rows of :func:`subject_means`."""
+    """The group statistics of the rows of :func:`ujiweb.cohort.rows.subject_means`."""
     groups: dict[tuple, list[tuple[float, int, object]]] = defaultdict(list)
     for r in rows:
         key = tuple(r[f"g{i}"] for i in range(len(group_by)))

@@ -1,8 +1,8 @@
 """Cohort rows as CSV or Parquet, streamed: the server holds one block of rows at a time.
 
 On PostgreSQL the database writes the CSV itself (``COPY (query) TO STDOUT``), read here in
-blocks as they come; elsewhere (SQLite in development) the rows are read with a server-side
-iterator and written with :mod:`csv`. Floats are printed with the shortest text that reads
+blocks as they come; elsewhere (SQLite in development) the rows are fetched a block at a
+time and written with :mod:`csv`. Floats are printed with the shortest text that reads
 back as the same float64 (PostgreSQL's default since version 12, Python's ``repr``).
 
 Parquet is made *from that CSV stream*: pyarrow reads it block by block with the column
@@ -23,10 +23,11 @@ from collections.abc import Iterable, Iterator
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
-from django.db import connection, models
+from django.db import connection
 
 from ujiweb.cohort.columns import TYPES, Column
 from ujiweb.cohort.dictionary import ANGLES_URL
+from ujiweb.cohort.rows import Rows
 
 #: Bytes of CSV read per Parquet row group.
 BLOCK_BYTES = 4 << 20
@@ -37,37 +38,32 @@ def csv_header(columns: Iterable[Column]) -> bytes:
     return (",".join(c.name for c in columns) + "\n").encode()
 
 
-def csv_rows(values: models.QuerySet) -> Iterator[bytes]:
-    """The CSV text (no header) of ``values`` (a ``values()`` queryset whose fields are the
-    columns, in order), in blocks."""
+def csv_rows(rows: Rows) -> Iterator[bytes]:
+    """The CSV text (no header) of ``rows``, in blocks."""
     if connection.vendor == "postgresql":
-        yield from _copy(values)
+        yield from _copy(rows)
     else:
-        yield from _python_csv(values)
+        yield from _python_csv(rows)
 
 
-def _copy(values: models.QuerySet) -> Iterator[bytes]:
-    sql, params = values.query.sql_with_params()
+def _copy(rows: Rows) -> Iterator[bytes]:
     connection.ensure_connection()
-    raw = connection.connection
-    with raw.cursor() as cursor:
-        with cursor.copy(f"COPY ({sql}) TO STDOUT WITH (FORMAT csv)", params) as copy:
+    with connection.connection.cursor() as cursor:
+        with cursor.copy(f"COPY ({rows.sql}) TO STDOUT WITH (FORMAT csv)", rows.params) as copy:
             for block in copy:
                 yield bytes(block)
 
 
-def _python_csv(values: models.QuerySet) -> Iterator[bytes]:
+def _python_csv(rows: Rows) -> Iterator[bytes]:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    rows = values.values_list(*values.query.values_select, *values.query.annotation_select)
-    for i, row in enumerate(rows.iterator(chunk_size=ROWS_PER_FETCH), start=1):
-        writer.writerow(["" if v is None else v for v in row])
-        if i % ROWS_PER_FETCH == 0:
+    with connection.chunked_cursor() as cursor:
+        cursor.execute(rows.sql, rows.params)
+        while batch := cursor.fetchmany(ROWS_PER_FETCH):
+            writer.writerows(["" if v is None else v for v in row] for row in batch)
             yield buffer.getvalue().encode()
             buffer.seek(0)
             buffer.truncate()
-    if buffer.tell():
-        yield buffer.getvalue().encode()
 
 
 def csv_stream(columns: tuple[Column, ...], blocks: Iterable[bytes]) -> Iterator[bytes]:

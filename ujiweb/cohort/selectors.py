@@ -15,10 +15,9 @@ from django.db.models.functions import Cast, Coalesce, ExtractYear
 
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort.filters import Filters, _iexact_any
-from ujiweb.events.models import EventValue
 from ujiweb.labs import policy
 from ujiweb.labs.policy import Action
-from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
 from ujiweb.sharing.models import Consortium
 from ujiweb.studies.models import Session
 
@@ -178,37 +177,6 @@ def _is_uuid(text: str) -> bool:
     return True
 
 
-def angle_rows(qs: models.QuerySet, f: Filters) -> models.QuerySet:
-    """Rows with an ``angle`` and a ``group`` field narrowed by the angle filters."""
-    if f.angle:
-        qs = qs.filter(angle__in=f.angle)
-    if f.group:
-        qs = qs.filter(group__in=f.group)
-    return qs
-
-
-def summary_expressions() -> dict[str, models.Expression]:
-    """Column name -> expression of every summaries column, on AngleSummary."""
-    out = trial_expressions("trial_result__")
-    out |= {
-        "angle": models.F("angle"),
-        "group": models.F("group"),
-        "units": _text("deg"),
-        "n_frames": models.F("trial_result__n_frames"),
-        "n_valid": models.F("n_valid"),
-        "n_filled": models.F("n_filled"),
-        "minimum": models.F("minimum"),
-        "maximum": models.F("maximum"),
-        "mean": models.F("mean"),
-        "sd": models.F("sd"),
-        "rom": models.F("range_of_motion"),
-        "rom_robust": models.F("p97_5") - models.F("p2_5"),
-        "p2_5": models.F("p2_5"),
-        "p97_5": models.F("p97_5"),
-    }
-    assert list(out) == cols.names(cols.TRIAL + cols.SUMMARY)
-    return out
-
 
 #: Row order of the exports: by lab, subject, session, trial, then the dictionary's order.
 def _order(prefix: str) -> list[str]:
@@ -219,48 +187,6 @@ def _order(prefix: str) -> list[str]:
         f"{prefix}{_SESSION}id",
         f"{prefix}trial__position",
     ]
-
-
-def summaries(user, f: Filters) -> models.QuerySet[AngleSummary]:
-    """The summaries rows (AngleSummary, filtered and ordered, without the columns)."""
-    qs = AngleSummary.objects.filter(trial_result__in=results_for(user, f).values("pk"))
-    return angle_rows(qs, f).order_by(*_order("trial_result__"), "id")
-
-
-def summary_values(qs: models.QuerySet[AngleSummary]) -> models.QuerySet:
-    """``qs`` as rows of the summaries columns (``values()`` fields ``c_<column>``)."""
-    return named_values(qs, summary_expressions())
-
-
-def event_value_expressions() -> dict[str, models.Expression]:
-    """Column name -> expression of every event-values column, on EventValue."""
-    out = trial_expressions("trial_result__")
-    out |= {
-        "event": models.F("event__name"),
-        "event_frame": models.F("event__frame"),
-        "angle": models.F("angle"),
-        "group": models.F("group"),
-        "units": _text("deg"),
-        "value": models.F("value"),
-    }
-    assert list(out) == cols.names(cols.TRIAL + cols.EVENT_VALUE)
-    return out
-
-
-def event_values(user, f: Filters, events: tuple[str, ...] = ()) -> models.QuerySet[EventValue]:
-    """The event-values rows (filtered, ordered), optionally of the events named ``events``."""
-    qs = EventValue.objects.filter(trial_result__in=results_for(user, f).values("pk"))
-    if events:
-        qs = qs.filter(event__name__in=events)
-    return angle_rows(qs, f).order_by(*_order("trial_result__"), "event__frame", "event_id", "id")
-
-
-def named_values(qs: models.QuerySet, expressions: dict[str, models.Expression]):
-    """``qs`` as rows of ``expressions`` (``values()`` fields ``c_<column>``)."""
-    # Column names such as "group" or "mean" are also lookups or fields: alias them first.
-    return qs.annotate(**{f"c_{k}": v for k, v in expressions.items()}).values(
-        *(f"c_{k}" for k in expressions)
-    )
 
 
 def curve_angles(f: Filters) -> tuple[str, ...]:

@@ -12,7 +12,7 @@ from ujiweb.api.views.common import ApiViewSet, StrictQuery
 from ujiweb.api.views.labs import _valid
 from ujiweb.api.views.summaries import FILES, FORMAT, TABLES, json_page, table_response
 from ujiweb.cohort import columns as cols
-from ujiweb.cohort import filters, selectors
+from ujiweb.cohort import filters, rows
 from ujiweb.events import rules
 from ujiweb.events import services as events
 from ujiweb.labs.policy import Action
@@ -84,9 +84,8 @@ class EventValueViewSet(ApiViewSet):
     def list(self, request):
         f = filters.parse(request.query_params)
         wanted = tuple(self.params().words("event") or ())
-        qs = selectors.event_values(request.user, f, wanted)
-        values = selectors.named_values(qs, selectors.event_value_expressions())
+        found = rows.event_values(request.user, f, wanted)
         columns = cols.TRIAL + cols.EVENT_VALUE
         if request.accepted_renderer.format in ("csv", "parquet"):
-            return table_response(request, columns, values, "event_values", "event-values")
-        return json_page(self, columns, values)
+            return table_response(request, columns, found, "event_values", "event-values")
+        return json_page(self, found)

@@ -12,7 +12,7 @@ from rest_framework.renderers import BaseRenderer, JSONRenderer
 from rest_framework.response import Response
 
 from ujiweb.api.views.common import ApiViewSet, CSVRenderer
-from ujiweb.cohort import aggregates, exports, filters, selectors
+from ujiweb.cohort import aggregates, exports, filters, rows
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort.dictionary import ANGLES_URL
 
@@ -50,9 +50,9 @@ STATISTIC = OpenApiParameter(
 )
 
 
-def table_response(request, columns, values, name: str, kind: str):
-    """Every row of ``values`` streamed as CSV or Parquet, as the request asked."""
-    blocks = exports.csv_rows(values)
+def table_response(request, columns, rows, name: str, kind: str):
+    """Every row of ``rows`` streamed as CSV or Parquet, as the request asked."""
+    blocks = exports.csv_rows(rows)
     if request.accepted_renderer.format == "parquet":
         body = exports.parquet_stream(columns, blocks, query=request.GET.urlencode(), kind=kind)
         response = StreamingHttpResponse(body, content_type=ParquetRenderer.media_type)
@@ -67,12 +67,9 @@ def table_response(request, columns, values, name: str, kind: str):
     return response
 
 
-def json_page(view, columns, values):
-    """A page of ``values`` (fields ``c_<column>``) as JSON rows named after the columns."""
-    rows = view.paginate_queryset(values)
-    names = [c.name for c in columns]
-    data = [{n: row[f"c_{n}"] for n in names} for row in rows]
-    return view.get_paginated_response(data)
+def json_page(view, rows):
+    """A page of ``rows`` as JSON objects named after the columns."""
+    return view.get_paginated_response(view.paginate_queryset(rows))
 
 
 @extend_schema_view(
@@ -96,11 +93,11 @@ class SummaryViewSet(ApiViewSet):
 
     def list(self, request):
         f = filters.parse(request.query_params)
-        values = selectors.summary_values(selectors.summaries(request.user, f))
+        found = rows.summaries(request.user, f)
         columns = cols.TRIAL + cols.SUMMARY
         if request.accepted_renderer.format in ("csv", "parquet"):
-            return table_response(request, columns, values, "summaries", "summaries")
-        return json_page(self, columns, values)
+            return table_response(request, columns, found, "summaries", "summaries")
+        return json_page(self, found)
 
     @extend_schema(
         summary="The columns of the cohort exports: type, units, meaning",
@@ -139,13 +136,8 @@ class SummaryViewSet(ApiViewSet):
     def aggregate(self, request):
         group_by, statistic = aggregate_params(request, cols.STATISTICS)
         f = filters.parse(request.query_params)
-        rows = aggregates.subject_means(
-            selectors.summaries(request.user, f),
-            selectors.summary_expressions(),
-            group_by,
-            statistic,
-        )
-        result = aggregates.aggregate(rows, group_by, statistic)
+        means = rows.subject_means(rows.summaries(request.user, f), group_by, statistic)
+        result = aggregates.aggregate(means, group_by, statistic)
         return Response({"group_by": list(group_by), "statistic": statistic, "rows": result.rows})
 
 
