@@ -51,6 +51,13 @@ class Angle:
     distal: str = ""  # distal segment frame (hand angles)
     in_mot: bool = True  # one of the 30 OpenSim coordinates
 
+    @property
+    def label(self) -> str:
+        """``MCP2 flexion``, ``CMC1 abduction``; arm and wrist angles by their name."""
+        if self.kind == "arm" or self.joint == "WRIST":
+            return self.name.replace("_", " ")
+        return f"{self.joint} {self.kind}"
+
 
 FINGERS = {2: "index", 3: "middle", 4: "ring", 5: "little"}
 

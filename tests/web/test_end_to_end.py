@@ -17,8 +17,8 @@ from django.urls import reverse
 from kinematics import pipeline
 from ujiweb.celery import app as celery_app
 from ujiweb.processing import formats
+from ujiweb.processing.formats import round_values
 from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
-from ujiweb.processing.precision import round_values
 from ujiweb.studies.models import Session, StoredFile
 
 from .conftest import QUEUE, wait_for, write_sim

@@ -11,8 +11,8 @@ from django.utils import timezone
 from kinematics import pipeline
 from kinematics.pipeline import ProcessOptions
 from ujiweb.processing import formats, services, tasks, worker
+from ujiweb.processing.formats import round_values
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
-from ujiweb.processing.precision import round_values
 from ujiweb.processing.tasks import process_run
 from ujiweb.studies import files
 from ujiweb.studies import services as studies

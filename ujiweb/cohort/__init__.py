@@ -2,6 +2,6 @@
 aggregates, as tidy rows (JSON, CSV, Parquet) over exactly the trials the caller may read.
 
 ``columns`` defines every column once (name, type, units, meaning); ``filters`` parses the
-filters every query shares; ``selectors`` builds the scoped queries; ``exports`` streams
+filters every query shares; ``queries`` builds the scoped queries; ``exports`` streams
 them as CSV or Parquet; ``aggregates`` and ``curves`` compute on them.
 """

@@ -5,9 +5,9 @@ and ``GET /api/v1/summaries/dictionary/`` are all read from these lists. ``TRIAL
 describe the trial a row belongs to and come first in every export; each export adds its
 own (``SUMMARY``, ``EVENT_VALUE``, ``CURVE``, ``AGGREGATE``).
 
-Numbers: an angle sample is stored rounded to 4 decimals (0.0001 degree, see
-:mod:`ujiweb.processing.precision`); statistics computed from the samples are kept as
-computed (float64). CSV and JSON print every float with the shortest text that reads back as
+Numbers: an angle sample is stored rounded to 4 decimals (0.0001 degree, see the precision
+section of :mod:`ujiweb.processing.formats`); statistics computed from the samples are kept
+as computed (float64). CSV and JSON print every float with the shortest text that reads back as
 the same float64, so CSV, JSON and Parquet carry the same numbers.
 """
 

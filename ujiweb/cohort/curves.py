@@ -25,7 +25,7 @@ from django.db import models
 
 from kinematics import angles
 from ujiweb.cohort import columns as cols
-from ujiweb.cohort import selectors
+from ujiweb.cohort import queries
 from ujiweb.cohort.aggregates import _plain
 from ujiweb.cohort.filters import Filters
 from ujiweb.events.models import TrialEvent
@@ -64,8 +64,8 @@ def resample(frames: np.ndarray, values: np.ndarray, start: float, end: float, p
 
 
 def plan(user, f: Filters, *, start: str | None, end: str | None, points: int) -> Plan:
-    results = selectors.results_for(user, f).order_by(*selectors._order(""), "pk")
-    expressions = selectors.trial_expressions()
+    results = queries.results_for(user, f).order_by(*queries._order(""), "pk")
+    expressions = queries.trial_expressions()
     rows = list(
         results.annotate(**{f"c_{k}": v for k, v in expressions.items()})
         .annotate(_file=models.F("angles__file"), _trial=models.F("trial_id"))
@@ -92,7 +92,7 @@ def plan(user, f: Filters, *, start: str | None, end: str | None, points: int) -
             continue
         r["_start"], r["_end"] = s, e
         kept.append(r)
-    names = selectors.curve_angles(f)
+    names = queries.curve_angles(f)
     return Plan(kept, left_out, names, points)
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 from functools import cache
 
 from kinematics import angles
-from ujiweb.web import angle_meta
 
 #: Where the exports say the angle dictionary is.
 ANGLES_URL = "/api/v1/angles/"
@@ -30,7 +29,7 @@ def records() -> tuple[dict, ...]:
     return tuple(
         {
             "name": a.name,
-            "label": angle_meta.label(a),
+            "label": a.label,
             "group": a.group,
             "joint": a.joint,
             "axis": a.axis,

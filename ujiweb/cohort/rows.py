@@ -16,7 +16,7 @@ from django.db import connection, models
 from django.db.models.functions import RowNumber
 
 from ujiweb.cohort import columns as cols
-from ujiweb.cohort import selectors
+from ujiweb.cohort import queries
 from ujiweb.cohort.filters import Filters
 
 
@@ -53,17 +53,18 @@ class Rows:
 def _trials(user, f: Filters) -> tuple[str, tuple]:
     """The trial results of the query: ``t_rid``, ``t_ord``, ``t_n_frames`` and the
     ``c_<column>`` of every trial column."""
-    expressions = selectors.trial_expressions()
-    order = [models.F(path).asc() for path in selectors._order("")] + [models.F("pk").asc()]
+    expressions = queries.trial_expressions()
+    order = [models.F(path).asc() for path in queries._order("")] + [models.F("pk").asc()]
     qs = (
-        selectors.results_for(user, f)
+        queries.results_for(user, f)
         .annotate(**{f"c_{k}": v for k, v in expressions.items()})
         .annotate(
             t_rid=models.F("pk"),
             t_n_frames=models.F("n_frames"),
             t_ord=models.Window(RowNumber(), order_by=order),
         )
-        .order_by()
+        # In order already, so that the database sorts the joined rows within each trial only.
+        .order_by("t_ord")
         .values("t_rid", "t_ord", "t_n_frames", *(f"c_{k}" for k in expressions))
     )
     sql, params = qs.query.sql_with_params()

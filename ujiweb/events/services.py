@@ -1,14 +1,19 @@
-"""Setting a trial's named events (contributors of the owning lab)."""
+"""Setting a trial's named events (contributors of the owning lab), and computing the
+stored angle values at them (:class:`EventValue` rows)."""
 
 from __future__ import annotations
 
+import numpy as np
 from django.db import transaction
 
-from ujiweb.events import rules, values
-from ujiweb.events.models import LEGACY, TrialEvent
+from kinematics import angles as dictionary
+from ujiweb.events import selectors
+from ujiweb.events.models import LEGACY, EventValue, TrialEvent
 from ujiweb.labs import policy
 from ujiweb.labs.policy import Action
+from ujiweb.processing import formats
 from ujiweb.processing import services as processing
+from ujiweb.processing.models import TrialResult
 from ujiweb.studies.models import Trial
 from ujiweb.studies.services import UploadProblem, UploadRejected
 
@@ -22,7 +27,7 @@ def set_events(*, user, trial: Trial, events: dict[str, int]) -> list[TrialEvent
     also the trial's ``event_frame``, whose summary values are updated with it.
     """
     policy.require(user, Action.CONTRIBUTE, trial)
-    wrong = rules.problems(trial, events)
+    wrong = selectors.problems(trial, events)
     if wrong:
         raise UploadRejected([UploadProblem(f"events.{name}", "", msg) for name, msg in wrong])
     with transaction.atomic():
@@ -34,5 +39,34 @@ def set_events(*, user, trial: Trial, events: dict[str, int]) -> list[TrialEvent
             trial.event_frame = legacy
             trial.save(update_fields=["event_frame"])
             processing.update_event_values(trial)
-        values.refresh(trial)
+        refresh(trial)
     return list(trial.events.order_by("frame", "name"))
+
+
+def refresh(trial: Trial, results=None) -> None:
+    """Recompute the event values of ``trial`` for ``results`` (default: all its results);
+    the caller holds the transaction."""
+    events = list(TrialEvent.objects.filter(trial=trial))
+    results = list(results if results is not None else TrialResult.objects.filter(trial=trial))
+    EventValue.objects.filter(trial_result__in=results).delete()
+    if not events:
+        return
+    rows: list[EventValue] = []
+    for result in results:
+        with result.angles.file.open("rb") as f:
+            table = formats.read_angle_columns(f.read())
+        for event in events:
+            hits = np.flatnonzero(np.asarray(table.frames) == event.frame)
+            values = table.values[hits[0]] if hits.size else np.full(len(table.names), np.nan)
+            for name, v in zip(table.names, values, strict=True):
+                entry = dictionary.BY_NAME.get(name)
+                rows.append(
+                    EventValue(
+                        event=event,
+                        trial_result=result,
+                        angle=name,
+                        group=entry.group if entry else "",
+                        value=None if np.isnan(v) else float(v),
+                    )
+                )
+    EventValue.objects.bulk_create(rows, batch_size=5000)

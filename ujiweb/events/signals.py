@@ -12,7 +12,7 @@ from __future__ import annotations
 from django.db.models.signals import post_save
 from django.dispatch import receiver
 
-from ujiweb.events import values
+from ujiweb.events import services
 from ujiweb.events.models import LEGACY, TrialEvent
 from ujiweb.processing.models import ProcessingRun, RunStatus
 from ujiweb.studies.models import Trial
@@ -29,7 +29,7 @@ def follow_event_frame(sender, instance: Trial, created: bool, update_fields=Non
             trial=instance, name=LEGACY, defaults={"frame": instance.event_frame}
         )
     if not created:
-        values.refresh(instance)
+        services.refresh(instance)
 
 
 @receiver(post_save, sender=ProcessingRun, dispatch_uid="events-values-of-a-new-run")
@@ -40,4 +40,4 @@ def compute_on_success(sender, instance: ProcessingRun, update_fields=None, **kw
         return
     results = instance.trial_results.filter(trial__events__isnull=False).distinct()
     for result in results.select_related("trial", "angles"):
-        values.refresh(result.trial, [result])
+        services.refresh(result.trial, [result])

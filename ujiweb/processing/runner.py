@@ -26,7 +26,7 @@ from django.db import connection
 from kinematics import pipeline
 from kinematics.capture import Capture
 from ujiweb.labs.models import Lab
-from ujiweb.processing import formats, precision, worker
+from ujiweb.processing import formats, worker
 from ujiweb.processing.models import ProcessingRun
 from ujiweb.processing.worker import Claim, NewFile, TrialOutput
 from ujiweb.studies import files
@@ -193,7 +193,7 @@ def _compute(
         run.process_options(),
         input_checksums=run.input_checksums,
     )
-    result = _with_resolved(precision.rounded(result))  # the numbers every output carries
+    result = _with_resolved(formats.rounded(result))  # the numbers every output carries
     timings["compute_s"] = time.perf_counter() - t
 
     progress(0.5, "Writing motions, markers and angle tables")

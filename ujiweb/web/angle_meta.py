@@ -18,9 +18,7 @@ _GROUP_TITLES = {"palm": "Palm arch", "arm": "Arm (Vicon Upper Limb model)", "wr
 
 def label(a: angles.Angle) -> str:
     """``MCP2 flexion``, ``CMC1 abduction``; arm angles by their name (``elbow flexion``)."""
-    if a.kind == "arm" or a.joint == "WRIST":
-        return a.name.replace("_", " ")
-    return f"{a.joint} {a.kind}"
+    return a.label
 
 
 def unit(a: angles.Angle) -> str:

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from tests.web.cohort.conftest import stored_series
-from ujiweb.processing import precision
+from ujiweb.processing import formats as precision
 
 pytestmark = pytest.mark.django_db
 

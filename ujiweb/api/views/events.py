@@ -13,7 +13,7 @@ from ujiweb.api.views.labs import _valid
 from ujiweb.api.views.summaries import FILES, FORMAT, TABLES, json_page, table_response
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort import filters, rows
-from ujiweb.events import rules
+from ujiweb.events import selectors as event_selectors
 from ujiweb.events import services as events
 from ujiweb.labs.policy import Action
 from ujiweb.studies import selectors as studies
@@ -35,7 +35,7 @@ class EventsOutput(serializers.Serializer):
 
 
 def _events_body(trial) -> dict:
-    span = rules.capture_range(trial)
+    span = event_selectors.capture_range(trial)
     return {
         "trial": str(trial.public_id),
         "first_frame": span[0] if span else None,

@@ -14,7 +14,7 @@ from django.db import transaction
 from kinematics.options import ProcessOptions
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
-from ujiweb.events import rules as event_rules
+from ujiweb.events import selectors as events
 from ujiweb.events.models import LEGACY
 from ujiweb.problems import Problem, Refused
 from ujiweb.processing import services as processing
@@ -41,7 +41,7 @@ def _check_event_frame(trial: Trial, frame: int | None) -> None:
     """A frame outside the capture is refused, with the capture's range."""
     if frame is None:
         return
-    wrong = event_rules.problems(trial, {LEGACY: frame})
+    wrong = events.problems(trial, {LEGACY: frame})
     if wrong:
         key = f"trials.{trial.position}"
         raise Refused([Problem(key, "", message) for _, message in wrong])

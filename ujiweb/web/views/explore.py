@@ -14,7 +14,7 @@ from rest_framework.exceptions import ValidationError
 
 from kinematics import angles
 from ujiweb.cohort import columns as cols
-from ujiweb.cohort import filters, selectors
+from ujiweb.cohort import filters, queries
 from ujiweb.studies.models import FEIX_GRASPS, Handedness, Sex
 
 #: Groupings offered by the plots (a subset of what the API groups by).
@@ -56,4 +56,4 @@ def explore_counts(request):
     except ValidationError as bad:
         field, messages = next(iter(bad.detail.items()))
         return JsonResponse({"detail": f"{field}: {messages[0]}"}, status=400)
-    return JsonResponse(selectors.counts(request.user, f))
+    return JsonResponse(queries.counts(request.user, f))

@@ -177,7 +177,6 @@ def _is_uuid(text: str) -> bool:
     return True
 
 
-
 #: Row order of the exports: by lab, subject, session, trial, then the dictionary's order.
 def _order(prefix: str) -> list[str]:
     return [
