@@ -47,11 +47,20 @@ def csv_rows(rows: Rows) -> Iterator[bytes]:
 
 
 def _copy(rows: Rows) -> Iterator[bytes]:
+    # The server sends COPY data a row at a time: gather them into blocks of BLOCK_BYTES / 16,
+    # or every row would travel alone through the response's iterator.
     connection.ensure_connection()
     with connection.connection.cursor() as cursor:
         with cursor.copy(f"COPY ({rows.sql}) TO STDOUT WITH (FORMAT csv)", rows.params) as copy:
-            for block in copy:
-                yield bytes(block)
+            parts, size = [], 0
+            for part in copy:
+                parts.append(part)
+                size += len(part)
+                if size >= BLOCK_BYTES // 16:
+                    yield b"".join(parts)
+                    parts, size = [], 0
+            if parts:
+                yield b"".join(parts)
 
 
 def _python_csv(rows: Rows) -> Iterator[bytes]:
