@@ -106,8 +106,7 @@ def populate(user, own, trial, result, n: int, n_archives: int) -> None:
 
     from ujiweb.labs import services as labs
     from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
-    from ujiweb.sharing.models import Visibility
-    from ujiweb.studies.models import Session, StoredFile, Subject, Trial
+    from ujiweb.studies.models import Session, StoredFile, Subject, Trial, Visibility
 
     t0 = time.perf_counter()
     sharer, public = labs.create_lab(name="Sharing Lab"), labs.create_lab(name="Public Lab")

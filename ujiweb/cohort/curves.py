@@ -96,9 +96,9 @@ def plan(user, f: Filters, *, start: str | None, end: str | None, points: int) -
     return Plan(kept, left_out, names, points)
 
 
-def _open(row: dict) -> formats.AngleColumns:
+def _open(row: dict) -> formats.AngleData:
     with default_storage.open(row["_file"], "rb") as fh:
-        return formats.read_angle_columns(fh.read())
+        return formats.read_angle_table(fh.read(), markers=False)
 
 
 def trial_curves(row: dict, names: tuple[str, ...], points: int) -> np.ndarray:

@@ -13,12 +13,12 @@ from django.db import models
 from django.db.models.fields.json import KeyTextTransform, KeyTransform
 from django.db.models.functions import Cast, Coalesce, ExtractYear
 
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort.filters import Filters, _iexact_any
-from ujiweb.labs import policy
-from ujiweb.labs.policy import Action
+from ujiweb.labs.models import Consortium
 from ujiweb.processing.models import ProcessingRun, RunStatus, TrialResult
-from ujiweb.sharing.models import Consortium
 from ujiweb.studies.models import Session
 
 _SESSION = "run__session__"

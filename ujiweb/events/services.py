@@ -7,29 +7,29 @@ import numpy as np
 from django.db import transaction
 
 from kinematics import angles as dictionary
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.events import selectors
 from ujiweb.events.models import LEGACY, EventValue, TrialEvent
-from ujiweb.labs import policy
-from ujiweb.labs.policy import Action
+from ujiweb.problems import Problem, Refused
 from ujiweb.processing import formats
 from ujiweb.processing import services as processing
 from ujiweb.processing.models import TrialResult
 from ujiweb.studies.models import Trial
-from ujiweb.studies.services import UploadProblem, UploadRejected
 
 
 def set_events(*, user, trial: Trial, events: dict[str, int]) -> list[TrialEvent]:
     """Make ``events`` (name -> frame) the trial's whole set of events: names left out are
     removed, an empty mapping removes them all.
 
-    Raises UploadRejected naming each invalid event (a name that is no slug, a frame outside
+    Raises Refused naming each invalid event (a name that is no slug, a frame outside
     the capture, with the capture's range) and stores nothing then. The event ``event`` is
     also the trial's ``event_frame``, whose summary values are updated with it.
     """
     policy.require(user, Action.CONTRIBUTE, trial)
     wrong = selectors.problems(trial, events)
     if wrong:
-        raise UploadRejected([UploadProblem(f"events.{name}", "", msg) for name, msg in wrong])
+        raise Refused([Problem(f"events.{name}", "", msg) for name, msg in wrong])
     with transaction.atomic():
         trial.events.exclude(name__in=list(events)).delete()
         for name, frame in events.items():
@@ -54,7 +54,7 @@ def refresh(trial: Trial, results=None) -> None:
     rows: list[EventValue] = []
     for result in results:
         with result.angles.file.open("rb") as f:
-            table = formats.read_angle_columns(f.read())
+            table = formats.read_angle_table(f.read(), markers=False)
         for event in events:
             hits = np.flatnonzero(np.asarray(table.frames) == event.frame)
             values = table.values[hits[0]] if hits.size else np.full(len(table.names), np.nan)

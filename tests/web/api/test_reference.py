@@ -6,8 +6,7 @@ import pytest
 
 from kinematics import angles
 from tests.web.api.conftest import client_for
-from ujiweb.labs.models import Role
-from ujiweb.sharing.models import Consortium
+from ujiweb.labs.models import Consortium, Role
 
 pytestmark = pytest.mark.django_db
 

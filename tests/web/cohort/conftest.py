@@ -16,7 +16,7 @@ from ujiweb.processing import formats
 from ujiweb.processing.models import TrialResult
 from ujiweb.processing.tasks import process_run
 from ujiweb.sharing import services as sharing
-from ujiweb.sharing.models import Visibility
+from ujiweb.studies.models import Visibility
 from ujiweb.studies.services import SubjectSpec, TrialUpload
 
 
@@ -74,7 +74,7 @@ def cohort(make_user, make_lab, submit, sent, sim_files):
 
 def stored_series(result: TrialResult, angle: str) -> np.ndarray:
     with result.angles.file.open("rb") as f:
-        return formats.read_angle_columns(f.read(), [angle]).values[:, 0]
+        return formats.read_angle_table(f.read(), [angle], markers=False).values[:, 0]
 
 
 def read_csv(content: bytes) -> pd.DataFrame:

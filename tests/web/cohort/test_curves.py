@@ -25,7 +25,9 @@ def frames_of(result):
     with result.angles.file.open("rb") as f:
         from ujiweb.processing import formats
 
-        return np.asarray(formats.read_angle_columns(f.read(), ["mcp2_flexion"]).frames)
+        return np.asarray(
+            formats.read_angle_table(f.read(), ["mcp2_flexion"], markers=False).frames
+        )
 
 
 def test_resampling_a_known_signal_equals_numpy_interp():

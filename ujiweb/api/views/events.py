@@ -8,6 +8,7 @@ from rest_framework import serializers
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
+from ujiweb.access.policy import Action
 from ujiweb.api.views.common import ApiViewSet, StrictQuery
 from ujiweb.api.views.labs import _valid
 from ujiweb.api.views.summaries import FILES, FORMAT, TABLES, json_page, table_response
@@ -15,7 +16,6 @@ from ujiweb.cohort import columns as cols
 from ujiweb.cohort import filters, rows
 from ujiweb.events import selectors as event_selectors
 from ujiweb.events import services as events
-from ujiweb.labs.policy import Action
 from ujiweb.studies import selectors as studies
 
 
@@ -49,7 +49,7 @@ class TrialEventsView(StrictQuery, APIView):
 
     @extend_schema(summary="The trial's named events", responses=EventsOutput)
     def get(self, request, id):
-        return Response(_events_body(studies.trial_for(request.user, id)))
+        return Response(_events_body(studies.trial_by_id(request.user, id)))
 
     @extend_schema(
         summary="Set the trial's named events (contributors)",
@@ -58,7 +58,7 @@ class TrialEventsView(StrictQuery, APIView):
         responses=EventsOutput,
     )
     def put(self, request, id):
-        trial = studies.trial_for(request.user, id, Action.CONTRIBUTE)
+        trial = studies.trial_by_id(request.user, id, Action.CONTRIBUTE)
         data = _valid(EventsInput, request.data)
         events.set_events(user=request.user, trial=trial, events=dict(data["events"]))
         return Response(_events_body(trial))
