@@ -52,6 +52,13 @@ class Angle:
     distal: str = ""  # distal segment frame (hand angles)
     in_mot: bool = True  # one of the 30 OpenSim coordinates
 
+    @property
+    def label(self) -> str:
+        """``MCP2 flexion``, ``CMC1 abduction``; arm and wrist angles by their name."""
+        if self.kind == "arm" or self.joint == "WRIST":
+            return self.name.replace("_", " ")
+        return f"{self.joint} {self.kind}"
+
 
 FINGERS = {2: "index", 3: "middle", 4: "ring", 5: "little"}
 
@@ -194,3 +201,8 @@ GROUPS: tuple[str, ...] = ("arm", "wrist", "thumb", "index", "middle", "ring", "
 def as_records() -> list[dict[str, object]]:
     """The dictionary as JSON-ready records (for reports, pages and the API)."""
     return [a.__dict__.copy() for a in ALL_ANGLES]
+
+
+#: The model's 25 anatomical angles (the seed paper's): the 23 hand coordinates of the .mot
+#: and the UJI wrist's flexion and deviation.
+UJI25: tuple[str, ...] = (*MOT_HAND_COLUMNS, "uji_wrist_flexion", "uji_wrist_deviation")
