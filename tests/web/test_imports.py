@@ -60,8 +60,8 @@ def _imported(module: str, path: Path, modules: Mapping[str, Path]) -> set[str]:
     out = set()
     for name in names:
         owner = _owner(name, modules)
-        # A package importing its own modules is its layout, not a dependency.
-        if owner and owner != module and not owner.startswith(module + "."):
+        # A package's __init__ importing its modules counts: importing the package runs it.
+        if owner and owner != module:
             out.add(owner)
     return out
 
