@@ -12,7 +12,7 @@ from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.labs import selectors as labs
 from ujiweb.labs import services as lab_services
-from ujiweb.labs.models import Role
+from ujiweb.labs.models import Consortium, Role
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.models import AngleSummary, RunStatus
 from ujiweb.processing.tasks import process_run
@@ -148,5 +148,7 @@ def test_every_model_holding_lab_data_is_scoped_by_the_policy(user, two_labs):
 
     for label in ("labs", "studies", "processing"):
         for model in apps.get_app_config(label).get_models():
+            if model is Consortium:
+                continue  # a group of labs, no one lab's data (it was the sharing app's)
             scoped = policy.scope(user, Action.VIEW, model.objects.all())
             assert scoped.count() <= model.objects.count(), model.__name__
