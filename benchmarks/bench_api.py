@@ -229,7 +229,7 @@ def server_side(user, trial) -> None:
     from ujiweb.api import timeseries
     from ujiweb.processing import selectors
 
-    result = selectors.latest_result_of_trial(user, trial)
+    result = selectors.newest_result_of_trial(user, trial)
     best = {"read": 1e9, "json": 1e9, "csv": 1e9}
     for _ in range(3):
         t0 = time.perf_counter()
