@@ -85,9 +85,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate_opensim(args: argparse.Namespace) -> int:
-    from kinematics.osim_validate import validate_folder
+    from kinematics.validate_opensim import validate
 
-    return validate_folder(Path(args.dir), max_rms_mm=args.max_rms_mm)
+    return validate(
+        Path(args.dir), max_rms_mm=args.max_rms_mm, ik=args.ik, max_ik_rms_deg=args.max_ik_rms_deg
+    )
 
 
 #: How each kind of processing option is read from the command line (kinematics.options).
@@ -154,11 +156,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_simulate)
 
+    # Imported here, like every command's module, so that other commands do not load it;
+    # it imports neither OpenSim nor anything slow.
+    from kinematics.validate_opensim import MAX_IK_RMS_DEG, MAX_RMS_MM
+
     p = sub.add_parser(
-        "validate-opensim", help="play every .mot of a folder on its model.osim with OpenSim"
+        "validate-opensim",
+        help="play every .mot of an output folder or a bundle (folder or .zip) with OpenSim",
     )
-    p.add_argument("dir")
-    p.add_argument("--max-rms-mm", type=float, default=2.0)
+    p.add_argument("dir", metavar="PATH", help="output folder, bundle folder or bundle .zip")
+    p.add_argument(
+        "--max-rms-mm",
+        type=float,
+        default=MAX_RMS_MM,
+        help="largest lab RMS of a task between model and measured markers, mm",
+    )
+    p.add_argument(
+        "--ik",
+        action="store_true",
+        help="also run OpenSim's inverse kinematics with each task's setup file and compare",
+    )
+    p.add_argument(
+        "--max-ik-rms-deg",
+        type=float,
+        default=MAX_IK_RMS_DEG,
+        help="largest RMS difference of a coordinate between OpenSim's IK and the .mot, deg",
+    )
     p.set_defaults(func=_cmd_validate_opensim)
     return parser
 

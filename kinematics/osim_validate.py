@@ -1,29 +1,30 @@
 """Proof by OpenSim itself that ``model.osim`` plays the ``.mot`` files onto the ``.trc``.
 
-``python -m kinematics validate-opensim DIR`` loads ``DIR/model.osim`` and every ``DIR/*.mot``
-with the ``opensim`` package (an optional extra, imported only here), checks that every
-column is a coordinate of the model, sets every frame's coordinates, and asks OpenSim for the
-model markers in ground. Those are compared with the measured markers of ``DIR/NAME.trc``
-(read with OpenSim's own TRC reader, the one the OpenSim application uses).
+The ``opensim`` package (an optional extra) is imported only here and in
+:mod:`kinematics.osim_ik_check`. A task's ``.mot`` is checked column by column against the
+model's coordinates, every frame's coordinates are set, and OpenSim gives the model markers
+in ground. Those are compared with the measured markers of the task's ``.trc``, read with
+OpenSim's own TRC reader (the one the OpenSim application uses), in two ways:
 
-The comparison is made *in the hand*: for each frame, the model markers are moved by the
-rigid best fit (Kabsch) that takes the model's palm markers rigid on metacarpals 2 and 3
-(CMC2, MCP2, MCP3, and CMC3 when measured) onto the measured ones. So the arm, whose lengths
-are not measured and whose angles come from another model, does not enter; what is left is
-how well the hand coordinates reproduce the hand. The figures are the RMS over every hand
-marker and frame, the worst frame's RMS, and the worst single distance, in millimetres. The
-wrist and forearm markers are reported beside them but not held to the threshold: relative
-to the hand they carry the wrist angles, which from a Vicon export are Vicon's own.
+- *in the lab*, as they are: the ``.mot`` carries the thorax placement
+  (:mod:`kinematics.osim_place`), so every model marker, forearm and hand, should lie on its
+  measured marker. This is the figure held to the threshold.
+- *in the hand*: each frame, the model's hand markers are moved by the rigid best fit
+  (Kabsch) of its palm markers (CMC2, MCP2, MCP3, and CMC3 when measured) onto the measured
+  ones, which leaves out the placement and the wrist: how well the hand coordinates alone
+  reproduce the hand.
+
+The figures are the RMS over every marker and frame, the worst frame's RMS and the worst
+single distance, in millimetres. :mod:`kinematics.validate_opensim` says what they mean.
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
@@ -237,21 +238,30 @@ class TaskCheck:
 
     name: str
     n_frames: int
+    lab: MarkerFit
     hand: MarkerFit
-    wrist: MarkerFit
     unused_coordinates: tuple[str, ...]
+    columns: tuple[str, ...]
+    values: np.ndarray
 
     def line(self) -> str:
-        worst, marker, frame = self.hand.worst
-        text = (
-            f"{self.name}: {self.n_frames} frames, {len(self.hand.markers)} hand markers: "
-            f"RMS {self.hand.rms_mm:.3f} mm, worst frame RMS "
-            f"{np.nanmax(self.hand.frame_rms_mm):.3f} mm, worst {worst:.3f} mm "
-            f"({marker}, frame {frame + 1})"
+        worst, marker, frame = self.lab.worst
+        return (
+            f"{self.name}: {self.n_frames} frames, {len(self.lab.markers)} markers, in the lab: "
+            f"RMS {self.lab.rms_mm:.3f} mm, worst frame RMS "
+            f"{np.nanmax(self.lab.frame_rms_mm):.3f} mm, worst {worst:.3f} mm "
+            f"({marker}, frame {frame + 1}); hand markers in the hand: RMS "
+            f"{self.hand.rms_mm:.3f} mm"
         )
-        if self.wrist.markers:
-            text += f"; wrist markers RMS {self.wrist.rms_mm:.3f} mm (not held to the threshold)"
-        return text
+
+
+def compare_in_lab(
+    model: Mapping[str, np.ndarray], measured: Mapping[str, np.ndarray]
+) -> MarkerFit:
+    """Model-to-measured distances as they are, in the lab: every marker both hold."""
+    chosen = tuple(n for n in model if n in measured)
+    diff = np.stack([model[n] - measured[n] for n in chosen], axis=1)
+    return MarkerFit(markers=chosen, distance_mm=np.linalg.norm(diff, axis=-1))
 
 
 def check_task(model: Any, mot: Path, trc: Path) -> TaskCheck:
@@ -264,78 +274,21 @@ def check_task(model: Any, mot: Path, trc: Path) -> TaskCheck:
             f"{mot.name} has {len(values)} rows but {trc.name} has {n_trc} frames; expected "
             "one row per frame"
         )
+    if not degrees:
+        raise KinematicsInputError(f"{mot.name}: inDegrees=no; expected angles in degrees")
     try:
         played = play(model, columns, values, in_degrees=degrees)
     except KinematicsInputError as exc:
         raise KinematicsInputError(f"{mot.name}: {exc}") from exc
     hand = [n for n in played if n not in WRIST_NAMES]
-    wrist = [n for n in played if n in WRIST_NAMES]
     coords = model.getCoordinateSet()
     names = [coords.get(i).getName() for i in range(coords.getSize())]
     return TaskCheck(
         name=mot.stem,
         n_frames=len(values),
+        lab=compare_in_lab(played, measured),
         hand=compare_in_hand(played, measured, names=hand),
-        wrist=compare_in_hand(played, measured, names=wrist),
         unused_coordinates=tuple(n for n in names if n not in columns),
+        columns=columns,
+        values=values,
     )
-
-
-def validate_folder(folder: Path, *, max_rms_mm: float = 2.0, out: TextIO | None = None) -> int:
-    """Play every ``folder/*.mot`` on ``folder/model.osim``; print the figures per task.
-
-    Returns
-    -------
-    int
-        0 when every task's hand RMS is at most ``max_rms_mm``, 1 otherwise (a task whose
-        columns are not coordinates, or that has no .trc, fails too).
-
-    Raises
-    ------
-    KinematicsInputError
-        OpenSim not installed, no model.osim or no .mot in the folder, or files OpenSim
-        cannot read.
-    """
-    stream = out or sys.stdout
-    osim = _opensim()
-    folder = Path(folder)
-    model_path = folder / "model.osim"
-    if not model_path.is_file():
-        raise KinematicsInputError(f"{folder}: no model.osim; expected a process output folder")
-    mots = sorted(folder.glob("*.mot"))
-    if not mots:
-        raise KinematicsInputError(f"{folder}: no .mot file; expected a process output folder")
-    # OpenSim's info lines would interleave with the figures. Not restored afterwards:
-    # restoring the level is itself logged as an info line.
-    osim.Logger.setLevelString("Warn")
-    model = load_model(model_path)
-    print(
-        f"{model_path.name}: model {model.getName()}, "
-        f"{model.getNumCoordinates()} coordinates, {model.getNumBodies()} bodies, "
-        f"{model.getMarkerSet().getSize()} markers",
-        file=stream,
-    )
-    failed = 0
-    for mot in mots:
-        trc = mot.with_suffix(".trc")
-        if not trc.is_file():
-            print(f"{mot.stem}: FAIL, no {trc.name} to compare with", file=stream)
-            failed += 1
-            continue
-        try:
-            check = check_task(model, mot, trc)
-        except KinematicsInputError as exc:
-            print(f"{mot.stem}: FAIL, {exc}", file=stream)
-            failed += 1
-            continue
-        ok = check.hand.rms_mm <= max_rms_mm
-        failed += not ok
-        verdict = "ok" if ok else f"FAIL, above {max_rms_mm:g} mm"
-        print(f"{check.line()} -- {verdict}", file=stream)
-        if check.unused_coordinates:
-            print(
-                f"  coordinates not in {mot.name}, held at 0: "
-                f"{', '.join(check.unused_coordinates)}",
-                file=stream,
-            )
-    return 1 if failed else 0

@@ -1,8 +1,10 @@
 """The files of a processed session: what ``process`` writes into its output folder.
 
-For each task ``NAME``: ``NAME.mot`` (the OpenSim coordinates), ``NAME_angles.csv`` (every
-angle, axial rotations included, with fill flags) and ``NAME.trc`` (the measured markers,
-interpolated CMC3/CMC4 left out); for the session ``model.osim`` and ``report.json``.
+For each task ``NAME``: ``NAME.mot`` (the OpenSim coordinates: the thorax placement in the
+lab, then the angles), ``NAME_angles.csv`` (every angle, axial rotations included, with fill
+flags), ``NAME.trc`` (the measured markers, interpolated CMC3/CMC4 left out) and
+``NAME_ik_setup.xml`` (OpenSim's inverse kinematics on the task, ready to run); for the
+session ``model.osim`` and ``report.json``.
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ from typing import TYPE_CHECKING
 from kinematics import markers
 from kinematics.io.angles_csv import write_angles_csv
 from kinematics.io.mot import write_mot
-from kinematics.io.osim import write_osim
+from kinematics.io.osim import session_model, write_osim
+from kinematics.io.osim_ik import FOLDER, IKSetup, write_ik_setup
 from kinematics.io.trc import write_trc
+from kinematics.osim_place import PLACEMENT_COORDINATES, placement
 
 if TYPE_CHECKING:
     from kinematics.results import SessionResult
@@ -27,7 +31,8 @@ __all__ = ["write_outputs"]
 
 
 def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
-    """Write NAME.mot, NAME_angles.csv, NAME.trc per task, report.json and model.osim.
+    """Write NAME.mot, NAME_angles.csv, NAME.trc, NAME_ik_setup.xml per task, report.json
+    and model.osim.
 
     The files are written two at a time: their formatting kernels release the GIL, so two
     cores share the work.
@@ -35,6 +40,8 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jobs: list[tuple[int, Callable[[], Path]]] = []  # (cells to write, job)
+    model = session_model(result)
+    setups: list[Path] = []
     for task in result.tasks:
         table = task.angles
         idx = [table.names.index(c) for c in table.mot_columns]
@@ -46,16 +53,34 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
         }
         mot, csv, trc = (out / f"{task.name}{end}" for end in (".mot", "_angles.csv", ".trc"))
         n = len(table.frames)
+        angles = table.values[:, idx]
+        placed = placement(
+            model, dict(zip(table.mot_columns, np.radians(angles.T), strict=True)), measured
+        )
+        # Angles in degrees (as every .mot coordinate), translations in metres to the micron.
+        place = np.column_stack(
+            [np.degrees(placed[c]) for c in PLACEMENT_COORDINATES[:3]]
+            + [placed[c] for c in PLACEMENT_COORDINATES[3:]]
+        )
+        columns = PLACEMENT_COORDINATES + table.mot_columns
+        setup = IKSetup(
+            name=task.name,
+            markers=tuple(measured),
+            mot_columns=columns,
+            time_range=(float(table.time[0]), float(table.time[-1])),
+        )
+        setups.append(write_ik_setup(out / f"{task.name}_ik_setup.xml", setup, FOLDER))
         jobs += [
             (
-                n * len(idx),
+                n * len(columns),
                 partial(
                     write_mot,
                     mot,
                     table.time,
-                    table.mot_columns,
-                    table.values[:, idx],
+                    columns,
+                    np.column_stack([place, angles]),
                     name=task.name,
+                    decimals=[6] * len(PLACEMENT_COORDINATES) + [4] * len(table.mot_columns),
                 ),
             ),
             (2 * table.values.size, partial(write_angles_csv, csv, table)),
@@ -65,7 +90,7 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
             ),
         ]
     jobs += [
-        (0, partial(write_osim, out / "model.osim", result)),
+        (0, partial(write_osim, out / "model.osim", model)),
         (0, partial(_write_report, result, out)),
     ]
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -73,7 +98,7 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
         futures = {
             i: pool.submit(jobs[i][1]) for i in sorted(range(len(jobs)), key=lambda i: -jobs[i][0])
         }
-        return [Path(futures[i].result()) for i in range(len(jobs))]
+        return [Path(futures[i].result()) for i in range(len(jobs))] + setups
 
 
 def _write_report(result: SessionResult, out: Path) -> Path:

@@ -37,7 +37,7 @@ from kinematics.io import fastparse
 from kinematics.io._common import PathLike, decode_line, read_bytes
 from kinematics.io.fastfmt import iter_table, write_text
 
-__all__ = ["read_mot", "write_mot"]
+__all__ = ["parse_mot", "read_mot", "write_mot"]
 
 
 def write_mot(
@@ -47,7 +47,7 @@ def write_mot(
     values: np.ndarray,
     *,
     name: str = "motion",
-    decimals: int = 4,
+    decimals: int | Sequence[int] = 4,
     nan: str = "NaN",
 ) -> Path:
     """Write an OpenSim motion file, angles in degrees.
@@ -64,8 +64,8 @@ def write_mot(
         Degrees; NaN where missing (see the module notes).
     name : str
         First line of the file.
-    decimals : int
-        Decimals of the angles (the time has 6).
+    decimals : int or sequence of int
+        Decimals of the values, one number for all or one per column (the time has 6).
     nan : str
         Text of a missing value.
 
@@ -94,7 +94,19 @@ def write_mot(
             "",
         ]
     )
-    rows = iter_table([(time, 6), (values, decimals)], sep="\t", nan=nan)
+    places = [decimals] * len(columns) if isinstance(decimals, int) else list(decimals)
+    if len(places) != len(columns):
+        raise KinematicsInputError(
+            f"{out.name}: {len(places)} decimals given for {len(columns)} columns"
+        )
+    # Consecutive columns with the same decimals make one block of the formatter.
+    blocks: list[tuple[np.ndarray, int]] = [(time, 6)]
+    start = 0
+    for i in range(1, len(places) + 1):
+        if i == len(places) or places[i] != places[start]:
+            blocks.append((values[:, start:i], places[start]))
+            start = i
+    rows = iter_table(blocks, sep="\t", nan=nan)
     return write_text(out, header, rows)
 
 
@@ -119,7 +131,11 @@ def read_mot(path: PathLike) -> tuple[list[str], np.ndarray]:
         No ``endheader`` line, or rows that do not match the column names.
     """
     source = Path(path).name
-    data = read_bytes(path, source)
+    return parse_mot(read_bytes(path, source), source)
+
+
+def parse_mot(data: bytes, source: str) -> tuple[list[str], np.ndarray]:
+    """:func:`read_mot` on the file's bytes; ``source`` names it in messages."""
     marker = data.find(b"endheader")
     if marker < 0:
         raise KinematicsInputError(f"{source}, line 1: expected an 'endheader' line, found none")

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "COORDINATE_RANGE",
+    "TRANSLATION_RANGE",
     "DENSITY_KG_M3",
     "DOCUMENT_VERSION",
     "MARKER_BODIES",
@@ -45,6 +46,7 @@ __all__ = [
     "OsimModel",
     "build_model",
     "model_xml",
+    "session_model",
     "write_osim",
 ]
 
@@ -52,6 +54,8 @@ __all__ = [
 DOCUMENT_VERSION = "40000"
 #: Every coordinate's range, radians (wide on purpose: outliers must stay visible).
 COORDINATE_RANGE = (-np.pi, np.pi)
+#: Range of the placement translations, metres (the extent of any capture volume).
+TRANSLATION_RANGE = (-10.0, 10.0)
 DENSITY_KG_M3 = 1100.0
 
 
@@ -145,12 +149,14 @@ def _joint_xml(parent: ET.Element, joint: Joint) -> None:
     _sub(el, "socket_child_frame", child_frame if joint.child_offset else _path(joint.child))
     if joint.rotations:
         coordinates = _sub(el, "coordinates")
-        for a in joint.rotations:
+        for a, span in [(a, COORDINATE_RANGE) for a in joint.rotations] + [
+            (a, TRANSLATION_RANGE) for a in joint.translations
+        ]:
             if a.coordinate:
                 c = _sub(coordinates, "Coordinate", name=a.coordinate)
                 _sub(c, "default_value", "0")
                 _sub(c, "default_speed_value", "0")
-                _sub(c, "range", _vec(COORDINATE_RANGE))
+                _sub(c, "range", _vec(span))
                 _sub(c, "clamped", "false")
                 _sub(c, "locked", "false")
     frames = _sub(el, "frames")
@@ -170,12 +176,17 @@ def _joint_xml(parent: ET.Element, joint: Joint) -> None:
         else:
             f = _sub(axis, "Constant", name="function")
             _sub(f, "value", "0")
-    for i, direction in enumerate(np.eye(3), start=1):
+    moves = joint.translations or tuple(Axis("", d) for d in np.eye(3))
+    for i, a in enumerate(moves, start=1):
         axis = _sub(transform, "TransformAxis", name=f"translation{i}")
-        _sub(axis, "coordinates", "")
-        _sub(axis, "axis", _vec(direction))
-        f = _sub(axis, "Constant", name="function")
-        _sub(f, "value", "0")
+        _sub(axis, "coordinates", a.coordinate)
+        _sub(axis, "axis", _vec(a.axis))
+        if a.coordinate:
+            f = _sub(axis, "LinearFunction", name="function")
+            _sub(f, "coefficients", "1 0")
+        else:
+            f = _sub(axis, "Constant", name="function")
+            _sub(f, "value", "0")
 
 
 def model_xml(model: OsimModel) -> ET.ElementTree:
@@ -205,28 +216,22 @@ def model_xml(model: OsimModel) -> ET.ElementTree:
     return tree
 
 
-def write_osim(
-    path: str | Path,
+def session_model(
     source: SessionResult | HandReference,
     *,
     subject: str | None = None,
     interpolated: Collection[str] | None = None,
-) -> Path:
-    """Write the subject's ``.osim`` model.
+) -> OsimModel:
+    """The subject's model of a processed session or of a reference.
 
     Parameters
     ----------
-    path : str or Path
     source : SessionResult or HandReference
         A processed session (its side, subject and CMC3/CMC4 mode are used) or a reference.
     subject : str, optional
         Overrides the subject name (default: the first task's subject, else "subject").
     interpolated : collection of str, optional
         Markers not measured; default for a session: CMC3 and CMC4 when interpolated.
-
-    Returns
-    -------
-    Path
     """
     if isinstance(source, HandReference):
         reference, default_subject, default_interp = source, "subject", frozenset[str]()
@@ -239,10 +244,37 @@ def write_osim(
             if source.report.get("cmc34") == "interpolate"
             else frozenset()
         )
-    model = build_model(
+    return build_model(
         reference,
         subject=subject or default_subject,
         interpolated=default_interp if interpolated is None else interpolated,
+    )
+
+
+def write_osim(
+    path: str | Path,
+    source: SessionResult | HandReference | OsimModel,
+    *,
+    subject: str | None = None,
+    interpolated: Collection[str] | None = None,
+) -> Path:
+    """Write the subject's ``.osim`` model.
+
+    Parameters
+    ----------
+    path : str or Path
+    source : SessionResult, HandReference or OsimModel
+        A model, or what :func:`session_model` builds one from (with ``subject`` and
+        ``interpolated``).
+
+    Returns
+    -------
+    Path
+    """
+    model = (
+        source
+        if isinstance(source, OsimModel)
+        else session_model(source, subject=subject, interpolated=interpolated)
     )
     out = Path(path)
     model_xml(model).write(out, encoding="UTF-8", xml_declaration=True)

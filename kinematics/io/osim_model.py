@@ -37,8 +37,19 @@ frame, and places the child as ``parent_offset · R1(q1) · R2(q2) · R3(q3) · 
 
 The arm is not measured by the hand marker set: its lengths are body proportions of the
 subject's hand length (wrist centre to middle fingertip along the middle finger), after
-Drillis and Contini (hand 0.108, forearm 0.146, upper arm 0.186, shoulder height 0.818 and
-shoulder breadth 0.259 of stature).
+Drillis and Contini (hand 0.108, forearm 0.146, upper arm 0.186 and shoulder breadth 0.259
+of stature).
+
+Placement in the lab
+--------------------
+``ground_thorax`` is a 6-degree-of-freedom joint: the thorax turns about its X, then Z, then
+Y axis (``thorax_rx``, ``thorax_rz``, ``thorax_ry``) and is moved along the lab axes
+(``thorax_tx``, ``thorax_ty``, ``thorax_tz``, metres). The ground frame is the lab frame of
+the ``.trc`` files (for Vicon, Z up). The arm's lengths are not measured, so the thorax is
+not where the subject's was: its placement is the one that lays the model's markers, posed by
+the ``.mot`` angles, on the measured markers, frame by frame (:mod:`kinematics.osim_place`).
+With the X-Z-Y order the sequence is singular only when the thorax lies on its side (Z at
+±90°), whether the lab's vertical is Z or Y. This joint is not mirrored for left hands.
 
 Left hands
 ----------
@@ -74,11 +85,21 @@ _VICON_AXES = np.column_stack((_Z, _Y, -_X))
 # Body proportions, as multiples of the hand length (Drillis and Contini; see module doc).
 _FOREARM = 0.146 / 0.108
 _UPPER_ARM = 0.186 / 0.108
-_SHOULDER_HEIGHT = 0.818 / 0.108
 _SHOULDER_HALF_BREADTH = 0.5 * 0.259 / 0.108
 
 _BONE = (0.89, 0.85, 0.76)
 _ARM = (0.80, 0.80, 0.84)
+
+#: The thorax's placement in the lab (the ``ground_thorax`` joint): rotations about its X,
+#: then Z, then Y (degrees in the ``.mot``), then translations along the lab axes (metres).
+PLACEMENT_COORDINATES: tuple[str, ...] = (
+    "thorax_rx",
+    "thorax_rz",
+    "thorax_ry",
+    "thorax_tx",
+    "thorax_ty",
+    "thorax_tz",
+)
 
 #: Body of every marker (canonical names); the wrist markers ride on the forearm.
 MARKER_BODIES: dict[str, str] = {
@@ -143,7 +164,11 @@ class Axis:
 
 @dataclass(frozen=True)
 class Joint:
-    """``parent`` ("ground" or a body) to ``child``; a WeldJoint when ``rotations`` is empty."""
+    """``parent`` ("ground" or a body) to ``child``; a WeldJoint when ``rotations`` is empty.
+
+    ``translations`` (coordinates along the parent offset frame's axes, metres) are applied
+    before the rotations: the child sits at ``parent_offset · Tr(t) · R1 · R2 · R3``.
+    """
 
     name: str
     parent: str
@@ -151,6 +176,7 @@ class Joint:
     parent_offset: Frame
     child_offset: Frame | None = None
     rotations: tuple[Axis, ...] = ()
+    translations: tuple[Axis, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -247,7 +273,15 @@ def _arm(reference: HandReference) -> tuple[list[Body], list[Joint]]:
         ),
     ]
     joints = [
-        Joint("ground_thorax", "ground", "thorax", Frame.at((0.0, _SHOULDER_HEIGHT * hand, 0.0))),
+        Joint(
+            "ground_thorax",
+            "ground",
+            "thorax",
+            Frame.at((0.0, 0.0, 0.0)),
+            None,
+            tuple(Axis(c, a) for c, a in zip(PLACEMENT_COORDINATES[:3], (_X, _Z, _Y), strict=True)),
+            tuple(Axis(c, a) for c, a in zip(PLACEMENT_COORDINATES[3:], np.eye(3), strict=True)),
+        ),
         Joint(
             "shoulder",
             "thorax",
@@ -336,6 +370,8 @@ def _mirrored(model: OsimModel) -> OsimModel:
         return Body(b.name, tuple(replace(g, frame=g.frame.mirrored()) for g in b.geometry))
 
     def joint(j: Joint) -> Joint:
+        if j.parent == "ground":  # the placement in the lab is a proper motion: not mirrored
+            return j
         return replace(
             j,
             parent_offset=j.parent_offset.mirrored(),

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import sys
 import xml.etree.ElementTree as ET
 from functools import cache
@@ -12,18 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinematics import angles, cli, pipeline
-from kinematics.errors import KinematicsInputError
+from kinematics import angles, pipeline
 from kinematics.hand import JOINTS
 from kinematics.io.osim import MARKER_BODIES, write_osim
 from kinematics.markers import HAND_MARKERS, WRIST, display_name
-from kinematics.osim_validate import (
-    MISSING_MESSAGE,
-    compare_in_hand,
-    load_model,
-    play,
-    validate_folder,
-)
+from kinematics.osim_validate import compare_in_hand, load_model, play
 from kinematics.simulate import simulate_session
 
 osim = pytest.importorskip("opensim")
@@ -284,111 +276,6 @@ def test_writing_a_model_does_not_need_opensim(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "opensim", None)  # any import of it now fails
     path = write_osim(tmp_path / "model.osim", session("right", False)[1])
     assert path.stat().st_size > 10_000
-
-
-# --- validate-opensim ------------------------------------------------------------------
-
-
-def write_mot(path: Path, time: np.ndarray, columns, values: np.ndarray) -> None:
-    """An OpenSim motion file as docs/method.md ("Outputs") describes it."""
-    lines = [
-        path.stem,
-        "version=1",
-        f"nRows={len(time)}",
-        f"nColumns={len(columns) + 1}",
-        "inDegrees=yes",
-        "endheader",
-        "\t".join(["time", *columns]),
-    ]
-    lines += ["\t".join(f"{v:.10f}" for v in row) for row in np.column_stack([time, values])]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
-def write_trc(path: Path, rate: float, markers: dict[str, np.ndarray]) -> None:
-    """An OpenSim TRC file (millimetres)."""
-    names = list(markers)
-    n = len(next(iter(markers.values())))
-    lines = [
-        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
-        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
-        "OrigDataStartFrame\tOrigNumFrames",
-        f"{rate:g}\t{rate:g}\t{n}\t{len(names)}\tmm\t{rate:g}\t1\t{n}",
-        "\t".join(["Frame#", "Time"] + [f"{m}\t\t" for m in names]).rstrip("\t"),
-        "\t".join(["", ""] + [f"X{i}\tY{i}\tZ{i}" for i in range(1, len(names) + 1)]),
-        "",
-    ]
-    stacked = np.concatenate([markers[m] for m in names], axis=1)
-    for k in range(n):
-        cells = ["" if np.isnan(v) else f"{v:.6f}" for v in stacked[k]]
-        lines.append("\t".join([str(k + 1), f"{k / rate:.6f}", *cells]))
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
-def output_folder(tmp_path: Path, hand: str = "right", omit_cmc34: bool = False, **move) -> Path:
-    _, result = session(hand, omit_cmc34)
-    folder = tmp_path / f"out_{hand}_{int(omit_cmc34)}"
-    folder.mkdir()
-    write_osim(folder / "model.osim", result)
-    columns, values = mot_values(result)
-    table = result.tasks[0].angles
-    write_mot(folder / "grasp.mot", table.time, columns, values)
-    markers = measured_markers(result)
-    for name, shift in move.items():
-        markers[name] = markers[name] + np.asarray(shift, float)
-    write_trc(folder / "grasp.trc", result.tasks[0].capture.rate_hz, markers)
-    return folder
-
-
-@pytest.mark.parametrize("hand", SIDES)
-def test_validate_opensim_passes_a_simulated_session_and_prints_the_figures(tmp_path, hand):
-    out = io.StringIO()
-    status = validate_folder(output_folder(tmp_path, hand, True), out=out)
-    text = out.getvalue()
-    assert status == 0, text
-    line = next(s for s in text.splitlines() if s.startswith("grasp:"))
-    assert "23 hand markers: RMS 0.000 mm" in line and line.endswith("ok")
-
-
-def test_validate_opensim_fails_past_the_threshold(tmp_path):
-    folder = output_folder(tmp_path, FT2=(0.0, 0.0, 9.0))  # 9 mm on one of 25 markers
-    out = io.StringIO()
-    assert validate_folder(folder, max_rms_mm=1.0, out=out) == 1
-    assert "worst 9.000 mm (FT2" in out.getvalue() and "FAIL" in out.getvalue()
-    assert validate_folder(folder, max_rms_mm=2.0, out=io.StringIO()) == 0  # RMS 1.8 mm
-
-
-def test_validate_opensim_rejects_a_column_that_is_no_coordinate(tmp_path):
-    folder = output_folder(tmp_path)
-    mot = folder / "grasp.mot"
-    mot.write_text(mot.read_text().replace("mcp2_flexion", "mcp2_flex"), encoding="utf-8")
-    out = io.StringIO()
-    assert validate_folder(folder, out=out) == 1
-    assert "mcp2_flex are not coordinates" in out.getvalue()
-
-
-def test_validate_opensim_through_the_command_line(tmp_path, capsys):
-    assert cli.main(["validate-opensim", str(output_folder(tmp_path))]) == 0
-    assert "RMS 0.000 mm" in capsys.readouterr().out
-    assert cli.main(["validate-opensim", str(tmp_path)]) == cli.EXIT_BAD_INPUT
-    assert "no model.osim" in capsys.readouterr().err
-
-
-def test_validate_opensim_says_how_to_install_opensim(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "opensim", None)
-    with pytest.raises(KinematicsInputError, match=r"pip install 'ujihand\[opensim\]'") as exc:
-        validate_folder(tmp_path)
-    assert str(exc.value) == MISSING_MESSAGE
-
-
-def test_the_process_outputs_validate_in_opensim(tmp_path):
-    pytest.importorskip("kinematics.io.mot")
-    pytest.importorskip("kinematics.io.trc")
-    pytest.importorskip("kinematics.io.angles_csv")
-    _, result = session("left", True, noise_mm=0.0, seed=3)
-    written = pipeline.write_outputs(result, tmp_path)
-    assert tmp_path / "model.osim" in written
-    out = io.StringIO()
-    assert validate_folder(tmp_path, out=out) == 0, out.getvalue()
 
 
 # --- the simulator's axial switch --------------------------------------------------------

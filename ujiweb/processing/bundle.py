@@ -10,11 +10,14 @@ Layout::
         motions/<task>.mot
         markers/<task>.trc
         angles/<task>_angles.csv
+        ik/<task>_ik_setup.xml  OpenSim inverse kinematics, ready to run (with a .mot and .trc)
 
 The zip file is named like its folder (:func:`bundle_name`), so the bundles of two sessions
 of one subject on one day download, and unzip, side by side. The archive is assembled on
 request from the stored files, in a temporary file that spills to disk past a few
-megabytes, so it works the same with local and S3 storage.
+megabytes, so it works the same with local and S3 storage. The IK setup files are written
+by the library (:mod:`kinematics.io.osim_ik`) from the stored ``.mot`` and ``.trc``, with the
+bundle's paths.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import zipfile
 
 from django.utils import timezone
 
+from kinematics.io import osim_ik
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.processing.models import ProcessingRun, RunStatus
@@ -59,10 +63,38 @@ metadata.json         subject (pseudonymous code only), session, trials with the
                       processing parameters, code version and input SHA-256 checksums
 qc_report.json        quality control: gaps, gap filling, reference spreads, parameters
 model.osim            OpenSim model of this subject's hand (when present)
-motions/*.mot         OpenSim motions (time and the model's coordinates, degrees)
+motions/*.mot         OpenSim motions: the thorax placement in the lab, then the model's
+                      angles (degrees; translations in metres)
 markers/*.trc         the measured markers, for OpenSim
 angles/*_angles.csv   every angle, including axial rotations and the UJI wrist, with flags
                       marking samples that use gap-filled markers
+ik/*_ik_setup.xml     OpenSim inverse kinematics of each task, ready to run
+
+OpenSim
+-------
+Open model.osim in OpenSim, then load a motion (File > Load Motion, motions/<task>.mot)
+and its markers (markers/<task>.trc, on the motion): the model's markers lie on the measured
+ones in the lab. The arm is not measured, so its lengths are body proportions and its angles
+the Vicon Upper Limb outputs; the model's thorax (a free joint, thorax_rx/rz/ry and
+thorax_tx/ty/tz in the motions) is placed in every frame where the model's markers best
+overlay the measured ones. The ground frame is the lab frame of the .trc files (Z up for
+Vicon), so OpenSim's ground does not look level; the model is for kinematics.
+
+Inverse kinematics (OpenSim's least-squares fit of the model markers, an independent check
+of the angles): from the ik folder,
+
+  cd ik
+  opensim-cmd run-tool <task>_ik_setup.xml
+
+or in the GUI: Tools > Inverse Kinematics > Load, choose ik/<task>_ik_setup.xml, Run.
+It fits the placement, the wrist and every hand coordinate to all the markers (weight 1),
+keeps the shoulder and elbow coordinates (no marker on the arm) at the motion's values, and
+writes ik/<task>_ik.mot and ik/<task>_ik_marker_errors.sto. To compare it with the motions:
+
+  python -m kinematics validate-opensim <this folder or its .zip> --ik
+
+(pip install 'ujihand[opensim]'), which prints per coordinate the RMS and largest
+difference in degrees, and OpenSim's marker errors.
 
 Trials
 ------
@@ -97,8 +129,20 @@ def build(user, run: ProcessingRun) -> tuple[tempfile.SpooledTemporaryFile, str]
             _add(z, r.mot, f"{root}/motions/{r.name}.mot")
             _add(z, r.trc, f"{root}/markers/{r.name}.trc")
             _add(z, r.angles_csv, f"{root}/angles/{r.name}_angles.csv")
+            if run.model_file is not None and r.mot is not None and r.trc is not None:
+                z.writestr(f"{root}/ik/{r.name}_ik_setup.xml", _ik_setup(r))
     out.seek(0)
     return out, f"{root}.zip"
+
+
+def _ik_setup(result) -> bytes:
+    """The task's IK setup file, for the bundle's layout, from its stored .mot and .trc."""
+    with result.mot.file.open("rb") as f:
+        mot = f.read()
+    with result.trc.file.open("rb") as f:
+        trc_head = f.read(64 * 1024)
+    setup = osim_ik.setup_from_files(result.name, mot, trc_head)
+    return osim_ik.setup_bytes(setup, osim_ik.BUNDLE)
 
 
 def bundle_name(session: Session) -> str:
@@ -171,6 +215,9 @@ def metadata(run: ProcessingRun, results) -> dict:
                     "mot": f"motions/{r.name}.mot" if r.mot else None,
                     "trc": f"markers/{r.name}.trc" if r.trc else None,
                     "angles_csv": f"angles/{r.name}_angles.csv" if r.angles_csv else None,
+                    "ik_setup": f"ik/{r.name}_ik_setup.xml"
+                    if run.model_file and r.mot and r.trc
+                    else None,
                 },
             }
             for r in results
