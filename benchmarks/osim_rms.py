@@ -2,9 +2,11 @@
 
 Each row is one simulated session (grasp without axial rotation, which the model has no
 coordinate for) processed as a lab would: the pipeline writes its outputs, then the figures
-are those ``python -m kinematics validate-opensim`` prints for the folder: hand-marker RMS
-over every frame, the worst frame's RMS and the worst single distance, millimetres, after the
-per-frame palm fit. Rows with a low-pass cutoff filter the markers before the angles.
+are those ``python -m kinematics validate-opensim`` prints for the folder: the lab RMS over
+every marker and frame (the figure held to the command's default threshold), then for the
+hand markers after the per-frame palm fit the RMS, the worst frame's RMS and the worst
+single distance, millimetres. Rows with a low-pass cutoff filter the markers before the
+angles.
 
 Run: ``python benchmarks/osim_rms.py [--seeds 3]`` (needs the opensim package).
 """
@@ -21,14 +23,14 @@ import numpy as np
 from kinematics import pipeline
 from kinematics.osim_validate import check_task, load_model
 from kinematics.simulate import simulate_session
+from kinematics.validate_opensim import MAX_RMS_MM
 
 NOISE_MM = (0.0, 0.5, 1.0)
-THRESHOLD_MM = 2.0
 
 
 def figures(
     seed: int, hand: str, noise_mm: float, lowpass_hz: float | None, omit_cmc34: bool = False
-) -> tuple[float, float, float]:
+) -> tuple[float, float, float, float]:
     sim = simulate_session(
         seed=seed, hand=hand, noise_mm=noise_mm, omit_cmc34=omit_cmc34, axial=False
     )
@@ -40,7 +42,8 @@ def figures(
         model = load_model(folder / "model.osim")
         name = result.tasks[0].name
         check = check_task(model, folder / f"{name}.mot", folder / f"{name}.trc")
-    return check.hand.rms_mm, float(np.nanmax(check.hand.frame_rms_mm)), check.hand.worst[0]
+    hand = check.hand
+    return check.lab.rms_mm, hand.rms_mm, float(np.nanmax(hand.frame_rms_mm)), hand.worst[0]
 
 
 def main() -> None:
@@ -53,7 +56,7 @@ def main() -> None:
     opensim.Logger.setLevelString("Warn")
     print(
         f"{'noise mm':>8} {'low-pass':>8} {'hand':>5} {'CMC3/4':>12} {'seed':>4} "
-        f"{'RMS mm':>8} {'worst frame':>11} {'worst mm':>8}  at {THRESHOLD_MM:g} mm"
+        f"{'lab RMS':>8} {'RMS mm':>8} {'worst frame':>11} {'worst mm':>8}  at {MAX_RMS_MM:g} mm"
     )
     rows = [
         (noise, lowpass, hand, omit, seed)
@@ -66,14 +69,14 @@ def main() -> None:
     ]
     summary: dict[tuple[float, float | None], list[float]] = {}
     for noise, lowpass, hand, omit, seed in rows:
-        rms, frame, worst = figures(seed, hand, noise, lowpass, omit)
-        summary.setdefault((noise, lowpass), []).append(rms)
+        lab, rms, frame, worst = figures(seed, hand, noise, lowpass, omit)
+        summary.setdefault((noise, lowpass), []).append(lab)
         print(
             f"{noise:8.1f} {lowpass or 0:8.0f} {hand:>5} "
-            f"{'interpolated' if omit else 'measured':>12} {seed:4d} {rms:8.3f} {frame:11.3f} "
-            f"{worst:8.3f}  {'ok' if rms <= THRESHOLD_MM else 'FAIL'}"
+            f"{'interpolated' if omit else 'measured':>12} {seed:4d} {lab:8.3f} {rms:8.3f} "
+            f"{frame:11.3f} {worst:8.3f}  {'ok' if lab <= MAX_RMS_MM else 'FAIL'}"
         )
-    print("\nmean hand-marker RMS (mm) over the rows above:")
+    print("\nmean lab RMS (mm) over the rows above:")
     for (noise, lowpass), values in summary.items():
         cutoff = f"low-pass {lowpass:g} Hz" if lowpass else "unfiltered"
         print(f"  noise {noise:.1f} mm, {cutoff}: {np.mean(values):.3f} (max {max(values):.3f})")

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from kinematics.angles import MOT_HAND_COLUMNS
 from kinematics.errors import KinematicsInputError
 from kinematics.io.osim_model import PLACEMENT_COORDINATES
 
@@ -58,11 +59,12 @@ class IKComparison:
     marker_max_mm: float
 
     @property
-    def worst(self) -> tuple[str, float]:
-        """(coordinate, RMS deg) of the coordinate with the largest RMS difference."""
-        if not self.coordinates:
+    def worst_hand(self) -> tuple[str, float]:
+        """(coordinate, RMS deg) of the hand coordinate with the largest RMS difference."""
+        hand = [k for k, c in enumerate(self.coordinates) if c in MOT_HAND_COLUMNS]
+        if not hand:
             return "", float("nan")
-        k = int(np.nanargmax(self.rms_deg))
+        k = max(hand, key=lambda i: self.rms_deg[i])
         return self.coordinates[k], float(self.rms_deg[k])
 
     def lines(self) -> list[str]:

@@ -26,7 +26,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from kinematics.errors import KinematicsInputError
-from kinematics.io.osim_model import PLACEMENT_COORDINATES, Axis, Frame, Joint, OsimModel
+from kinematics.io.osim_model import PLACEMENT_COORDINATES
+from kinematics.io.osim_parts import Axis, Frame, Joint, OsimModel
 
 __all__ = ["PLACEMENT_COORDINATES", "body_transforms", "model_markers", "placement"]
 

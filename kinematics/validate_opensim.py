@@ -14,17 +14,21 @@ What the figures mean, and the default thresholds
 --------------------------------------------------
 The lab RMS is the distance between where the model puts each marker and where it was
 measured. It is not zero on good data: the model is rigid, has no axial rotations, and the
-angles come from noisy markers, so it grows with the marker noise. Simulated captures (see
-``benchmarks/osim_ik.py``) give about 0.001 mm with exact markers, about 1.3 mm with 0.5 mm
-of noise and about 2.5 mm with 1 mm; the project's demo session (0.2 mm of noise, axial
-rotations the model cannot play) about 1.5 mm. The default threshold, :data:`MAX_RMS_MM`,
+angles come from noisy markers, so it grows with the marker noise, about 3 times it.
+Simulated captures (``benchmarks/osim_ik.py``) give 0.001 mm with exact markers, 1.47 mm
+with 0.5 mm of noise and 2.9 mm with 1 mm; the project's demo session (0.2 mm of noise and
+axial rotations the model cannot play) 1.8 mm. The default threshold, :data:`MAX_RMS_MM`,
 sits above what a good capture gives; a task past it has markers the ``.mot`` does not
 reproduce (mislabelled or swapped markers, wrong references, a ``.mot`` of another task).
 
 The IK differences measure how far two methods part on the same data, not an error of
-either: about 0.05 deg with exact markers, and a few degrees on the distal joints of the
-little finger with 1 mm of noise (short segments, where a millimetre is several degrees).
-:data:`MAX_IK_RMS_DEG` is the default limit of the largest per-coordinate RMS.
+either: under 0.01 deg with exact markers; with 0.5 mm of noise about 0.8 deg on average
+over the hand coordinates and 2 deg on the worst one, with 1 mm 1.5 and 4-5 deg (the short
+segments of the thumb and the little finger, where a millimetre is several degrees).
+:data:`MAX_IK_RMS_DEG` is the default limit of the largest per-coordinate RMS of the hand
+coordinates. The wrist and arm coordinates are reported but not held to it: the arm is
+kept at the ``.mot`` values, and the ``.mot``'s wrist angles are the Vicon Upper Limb
+model's when the capture has them, a different definition from the fitted one.
 """
 
 from __future__ import annotations
@@ -46,18 +50,19 @@ from kinematics.osim_validate import _opensim, check_task, load_model
 __all__ = ["MAX_IK_RMS_DEG", "MAX_RMS_MM", "Task", "find_tasks", "validate"]
 
 MAX_RMS_MM = 5.0
-MAX_IK_RMS_DEG = 5.0
+MAX_IK_RMS_DEG = 8.0
 
 EXPLANATION = (
     "The lab RMS is how far the model's markers, posed by the .mot, lie from the measured "
-    "markers. Good captures give about 2-3 times the marker noise (1.3 mm at 0.5 mm of "
+    "markers. Good captures give about 3 times the marker noise (1.5 mm at 0.5 mm of "
     "noise): the model is rigid and has no axial rotations. Above {max_rms:g} mm the .mot "
     "does not reproduce the capture (mislabelled markers, wrong references)."
 )
 IK_EXPLANATION = (
     "IK differences compare two methods on the same markers (our direct angles and OpenSim's "
-    "least-squares fit): near 0 on exact markers, growing with noise, most on the short "
-    "distal segments. A task fails when a coordinate's RMS passes {max_ik:g} deg."
+    "least-squares fit): near 0 on exact markers, about 2 deg on the worst hand coordinate "
+    "at 0.5 mm of noise, most on the short segments. A task fails when a hand coordinate's "
+    "RMS passes {max_ik:g} deg (wrist and arm: reported only)."
 )
 
 
@@ -210,10 +215,10 @@ def _check(
         return False
     for line in ik.lines():
         print(line, file=stream)
-    worst, rms = ik.worst
+    worst, rms = ik.worst_hand
     ik_ok = bool(np.isfinite(rms) and rms <= max_ik_rms_deg)
     print(
-        f"  largest IK difference: {worst} {rms:.3f} deg RMS -- "
+        f"  largest IK difference of a hand coordinate: {worst} {rms:.3f} deg RMS -- "
         + ("ok" if ik_ok else f"FAIL, above {max_ik_rms_deg:g} deg"),
         file=stream,
     )

@@ -65,8 +65,8 @@ motion; hand frames become X volar, Y proximal, Z ulnar. The model is named
 from __future__ import annotations
 
 import re
-from collections.abc import Collection, Iterable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Collection, Mapping
+from dataclasses import replace
 
 import numpy as np
 
@@ -74,9 +74,19 @@ from kinematics import __version__
 from kinematics.angles import FINGERS, HAND_ANGLES
 from kinematics.errors import KinematicsInputError
 from kinematics.hand import JOINTS, HandReference
+from kinematics.io.osim_parts import (
+    MIRROR,
+    Axis,
+    Body,
+    Frame,
+    Geometry,
+    Joint,
+    Marker,
+    OsimModel,
+)
 from kinematics.markers import HAND_MARKERS, display_name
 
-_S = np.diag([1.0, 1.0, -1.0])  # the mirror, in every body's coordinates
+_S = MIRROR  # the mirror, in every body's coordinates
 _X, _Y, _Z = np.eye(3)
 # Vicon-named axes (X lateral, Y proximal, Z posterior) in the thorax frame and in the UJI
 # wrist frame: both are this rotation (its columns are the Vicon axes).
@@ -87,7 +97,6 @@ _FOREARM = 0.146 / 0.108
 _UPPER_ARM = 0.186 / 0.108
 _SHOULDER_HALF_BREADTH = 0.5 * 0.259 / 0.108
 
-_BONE = (0.89, 0.85, 0.76)
 _ARM = (0.80, 0.80, 0.84)
 
 #: The thorax's placement in the lab (the ``ground_thorax`` joint): rotations about its X,
@@ -115,87 +124,6 @@ MARKER_BODIES: dict[str, str] = {
     **{f"FT{f}": f"distal{f}" for f in FINGERS},
     **{m: "forearm" for m in ("WRC", "WRA", "WRB", "FRA")},
 }
-
-
-@dataclass(frozen=True)
-class Frame:
-    """A fixed frame in a body: rotation (3, 3), columns = its axes; translation (3,), m."""
-
-    rotation: np.ndarray
-    translation: np.ndarray
-
-    @staticmethod
-    def of(transform: np.ndarray) -> Frame:
-        """From a 4x4 transform in millimetres."""
-        return Frame(np.asarray(transform[:3, :3], float), np.asarray(transform[:3, 3]) / 1000.0)
-
-    @staticmethod
-    def at(translation: Iterable[float], rotation: np.ndarray | None = None) -> Frame:
-        return Frame(np.eye(3) if rotation is None else rotation, np.asarray(translation, float))
-
-    def mirrored(self) -> Frame:
-        return Frame(_S @ self.rotation @ _S, _S @ self.translation)
-
-
-@dataclass(frozen=True)
-class Geometry:
-    """An analytic solid: ``kind`` Cylinder (radius, half height along Y), Ellipsoid (radii)
-    or Brick (half lengths), centred on ``frame``; sizes in metres."""
-
-    kind: str
-    size: tuple[float, ...]
-    frame: Frame
-    color: tuple[float, float, float] = _BONE
-
-
-@dataclass(frozen=True)
-class Body:
-    name: str
-    geometry: tuple[Geometry, ...] = ()
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One rotation of a CustomJoint: a coordinate name ("" for none) and its unit axis."""
-
-    coordinate: str
-    axis: np.ndarray
-
-
-@dataclass(frozen=True)
-class Joint:
-    """``parent`` ("ground" or a body) to ``child``; a WeldJoint when ``rotations`` is empty.
-
-    ``translations`` (coordinates along the parent offset frame's axes, metres) are applied
-    before the rotations: the child sits at ``parent_offset · Tr(t) · R1 · R2 · R3``.
-    """
-
-    name: str
-    parent: str
-    child: str
-    parent_offset: Frame
-    child_offset: Frame | None = None
-    rotations: tuple[Axis, ...] = ()
-    translations: tuple[Axis, ...] = ()
-
-
-@dataclass(frozen=True)
-class Marker:
-    name: str  # as in the .trc (display name)
-    body: str
-    location: np.ndarray  # (3,), metres, in the body's frame
-
-
-@dataclass(frozen=True)
-class OsimModel:
-    """Everything ``model.osim`` holds, before it is XML."""
-
-    name: str
-    side: str
-    bodies: tuple[Body, ...]
-    joints: tuple[Joint, ...]
-    markers: tuple[Marker, ...]
-    credits: str
 
 
 # --- the model in right-hand space -------------------------------------------------------

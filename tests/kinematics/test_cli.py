@@ -10,6 +10,7 @@ import pytest
 
 from kinematics import angles
 from kinematics.io.mot import read_mot
+from kinematics.io.osim_model import PLACEMENT_COORDINATES
 
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
@@ -54,11 +55,20 @@ def test_process_writes_mot_angles_trc_and_report_that_match_the_truth(simulated
     out = tmp_path / "out"
     done = process(simulated / "ref1.csv", simulated / "ref2.csv", simulated / "grasp.csv", out)
     assert done.returncode == 0, done.stderr
-    assert {"grasp.mot", "grasp_angles.csv", "grasp.trc", "report.json"} <= {
-        p.name for p in out.iterdir()
-    }
+    assert {
+        "grasp.mot",
+        "grasp_angles.csv",
+        "grasp.trc",
+        "grasp_ik_setup.xml",
+        "report.json",
+    } <= {p.name for p in out.iterdir()}
     columns, values = read_mot(out / "grasp.mot")
-    assert list(columns) == ["time", *angles.MOT_ARM_COLUMNS, *angles.MOT_HAND_COLUMNS]
+    assert list(columns) == [
+        "time",
+        *PLACEMENT_COORDINATES,
+        *angles.MOT_ARM_COLUMNS,
+        *angles.MOT_HAND_COLUMNS,
+    ]
     truth = np.genfromtxt(simulated / "grasp_true_angles.csv", delimiter=",", names=True)
     for name in ("mcp2_flexion", "pip4_flexion", "cmc1_abduction", "mcp5_abduction"):
         got = values[:, list(columns).index(name)]

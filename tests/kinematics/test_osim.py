@@ -14,6 +14,7 @@ import pytest
 from kinematics import angles, pipeline
 from kinematics.hand import JOINTS
 from kinematics.io.osim import MARKER_BODIES, write_osim
+from kinematics.io.osim_model import PLACEMENT_COORDINATES
 from kinematics.markers import HAND_MARKERS, WRIST, display_name
 from kinematics.osim_validate import compare_in_hand, load_model, play
 from kinematics.simulate import simulate_session
@@ -25,7 +26,7 @@ CMC34 = [False, True]  # omit the CMC3/CMC4 markers
 HAND_BODIES = {f"metacarpal{f}" for f in range(1, 6)} | {f"proximal{f}" for f in range(1, 6)}
 HAND_BODIES |= {f"middle{f}" for f in range(2, 6)} | {f"distal{f}" for f in range(1, 6)}
 ARM_BODIES = {"thorax", "humerus_elevation", "humerus", "forearm"}
-COORDINATES = angles.MOT_ARM_COLUMNS + angles.MOT_HAND_COLUMNS
+COORDINATES = PLACEMENT_COORDINATES + angles.MOT_ARM_COLUMNS + angles.MOT_HAND_COLUMNS
 MIRROR_LAB = np.array([1.0, -1.0, 1.0])  # the plane the pipeline mirrors left hands through
 
 

@@ -183,3 +183,34 @@ def test_a_bundle_name_is_safe_on_every_operating_system(code):
     assert re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]*_2026-03-02_[0-9a-f]{8}\.zip", name), name
     assert name.endswith(f"_{str(session.public_id)[:8]}.zip")
     assert len(name) < 100
+
+
+def test_a_downloaded_bundle_passes_opensim_inverse_kinematics_zipped_and_unzipped(
+    client, user, lab, submit, sent, tmp_path, capsys
+):
+    pytest.importorskip("opensim")
+    from kinematics import cli
+
+    from .conftest import write_sim
+
+    files = write_sim(tmp_path / "sim", seed=4, duration_s=0.2, axial=False)
+    session = submit(user, lab, code="S03", files=files)
+    process_run.apply(args=[session.runs.get().pk])
+    client.force_login(user)
+    response = client.get(reverse("files:bundle", args=[session.public_id]))
+    archive = tmp_path / response["Content-Disposition"].split('"')[1]
+    archive.write_bytes(body(response))
+    root = bundle_name(session)
+    with zipfile.ZipFile(archive) as z:
+        assert f"{root}/ik/grasp_ik_setup.xml" in z.namelist()
+        meta = json.loads(z.read(f"{root}/metadata.json"))
+        assert meta["trials"][0]["files"]["ik_setup"] == "ik/grasp_ik_setup.xml"
+        assert "opensim-cmd run-tool" in z.read(f"{root}/README.txt").decode()
+        z.extractall(tmp_path / "unzipped")
+    for path in (archive, tmp_path / "unzipped" / root):
+        assert cli.main(["validate-opensim", str(path), "--ik"]) == 0, capsys.readouterr().out
+        text = capsys.readouterr().out
+        assert "grasp: 20 frames, 29 markers, in the lab: RMS 0.00" in text
+        assert "OpenSim IK, 20 frames" in text and "largest IK difference" in text
+    # Nothing was written beside the user's files.
+    assert not list((tmp_path / "unzipped" / root / "ik").glob("*.mot"))
