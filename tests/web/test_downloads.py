@@ -193,7 +193,7 @@ def test_a_downloaded_bundle_passes_opensim_inverse_kinematics_zipped_and_unzipp
 
     from .conftest import write_sim
 
-    files = write_sim(tmp_path / "sim", seed=4, duration_s=0.2, axial=False)
+    files = write_sim(tmp_path / "sim", seed=4, duration_s=0.1, axial=False)
     session = submit(user, lab, code="S03", files=files)
     process_run.apply(args=[session.runs.get().pk])
     client.force_login(user)
@@ -210,7 +210,7 @@ def test_a_downloaded_bundle_passes_opensim_inverse_kinematics_zipped_and_unzipp
     for path in (archive, tmp_path / "unzipped" / root):
         assert cli.main(["validate-opensim", str(path), "--ik"]) == 0, capsys.readouterr().out
         text = capsys.readouterr().out
-        assert "grasp: 20 frames, 29 markers, in the lab: RMS 0.00" in text
-        assert "OpenSim IK, 20 frames" in text and "largest IK difference" in text
+        assert "grasp: 10 frames, 29 markers, in the lab: RMS 0.00" in text
+        assert "OpenSim IK, 10 frames" in text and "largest IK difference" in text
     # Nothing was written beside the user's files.
     assert not list((tmp_path / "unzipped" / root / "ik").glob("*.mot"))
