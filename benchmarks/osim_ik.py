@@ -25,7 +25,7 @@ import numpy as np
 from kinematics import pipeline
 from kinematics.angles import MOT_HAND_COLUMNS
 from kinematics.osim_ik_check import compare_ik
-from kinematics.osim_validate import _opensim, check_task, load_model
+from kinematics.osim_validate import check_task, import_opensim, load_model
 from kinematics.simulate import simulate_session
 from kinematics.validate_opensim import MAX_IK_RMS_DEG, MAX_RMS_MM, find_tasks
 
@@ -44,7 +44,7 @@ def row(sim, ik: bool) -> tuple[float, float, float, float, str]:
         check = check_task(model, task.mot, task.trc)
         if not ik:
             return check.lab.rms_mm, check.hand.rms_mm, np.nan, np.nan, ""
-        comparison = compare_ik(_opensim(), task.setup, check.columns, check.values)
+        comparison = compare_ik(import_opensim(), task.setup, check.columns, check.values)
     worst, worst_rms = comparison.worst_hand
     hand = [k for k, c in enumerate(comparison.coordinates) if c in MOT_HAND_COLUMNS]
     return (
@@ -62,7 +62,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=0.5, help="task length, s")
     parser.add_argument("--demo-ik", action="store_true", help="also run IK on the demo")
     args = parser.parse_args()
-    osim = _opensim()
+    osim = import_opensim()
     osim.Logger.setLevelString("Warn")
     print(
         f"{'noise mm':>8} {'hand':>5} {'CMC3/4':>12} {'seed':>4} {'lab RMS mm':>10} "

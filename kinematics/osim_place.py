@@ -15,7 +15,8 @@ carries, computed here frame by frame:
 So, played in OpenSim, the model markers lie on the ``.trc`` markers in the lab frame, as
 closely as the angles reproduce the hand: exactly for markers that follow the model, and the
 least-squares compromise otherwise (an axial rotation the model has no coordinate for, noise).
-A frame with fewer than three measured markers, or a missing angle, gets NaN.
+A marker enters a frame's fit when it is measured and its body is posed (no missing angle on
+the way from the thorax); a frame with fewer than three such markers gets NaN.
 """
 
 from __future__ import annotations

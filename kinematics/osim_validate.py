@@ -36,7 +36,7 @@ WRIST_NAMES = frozenset(side + m for side in "RL" for m in WRIST)
 MISSING_MESSAGE = "the opensim package is not installed; pip install 'ujihand[opensim]'"
 
 
-def _opensim() -> ModuleType:
+def import_opensim() -> ModuleType:
     try:
         import opensim
     except ImportError as exc:
@@ -47,7 +47,7 @@ def _opensim() -> ModuleType:
 
 def load_model(path: str | Path) -> Any:
     """An initialised ``opensim.Model`` (raises KinematicsInputError if OpenSim refuses it)."""
-    osim = _opensim()
+    osim = import_opensim()
     try:
         model = osim.Model(str(path))
         model.initSystem()
@@ -78,7 +78,7 @@ def play(
     dict of str to ndarray, shape (n_frames, 3)
         Millimetres, by marker name.
     """
-    osim = _opensim()
+    osim = import_opensim()
     coords = model.getCoordinateSet()
     unknown = [c for c in columns if not coords.contains(c)]
     if unknown:
@@ -199,7 +199,7 @@ def compare_in_hand(
 
 def read_mot(path: Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
     """Columns (without time), values (n_frames, n_columns) and inDegrees, via OpenSim."""
-    osim = _opensim()
+    osim = import_opensim()
     try:
         table = osim.TimeSeriesTable(str(path))
     except RuntimeError as exc:
@@ -216,7 +216,7 @@ def read_mot(path: Path) -> tuple[tuple[str, ...], np.ndarray, bool]:
 
 def read_trc(path: Path) -> dict[str, np.ndarray]:
     """Markers of a .trc in millimetres, (n_frames, 3) each, via OpenSim's TRC reader."""
-    osim = _opensim()
+    osim = import_opensim()
     try:
         table = osim.TimeSeriesTableVec3(str(path))
     except RuntimeError as exc:

@@ -45,7 +45,7 @@ import numpy as np
 
 from kinematics.errors import KinematicsInputError
 from kinematics.osim_ik_check import compare_ik
-from kinematics.osim_validate import _opensim, check_task, load_model
+from kinematics.osim_validate import check_task, import_opensim, load_model
 
 __all__ = ["MAX_IK_RMS_DEG", "MAX_RMS_MM", "Task", "find_tasks", "validate"]
 
@@ -155,7 +155,7 @@ def validate(
         OpenSim not installed, no model or no .mot, or files OpenSim cannot read.
     """
     stream = out or sys.stdout
-    osim = _opensim()
+    osim = import_opensim()
     with ExitStack() as stack:
         model_path, tasks = find_tasks(_unpacked(Path(path), stack))
         # OpenSim's info lines would interleave with the figures. Not restored afterwards:

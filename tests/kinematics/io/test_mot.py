@@ -86,3 +86,11 @@ def test_read_mot_names_the_line_of_a_bad_row(tmp_path: Path) -> None:
     path.write_text("\n".join(lines))
     with pytest.raises(KinematicsInputError, match="x.mot, line 10: expected 31 cells, found 30"):
         read_mot(path)
+
+
+def test_each_column_can_have_its_own_decimals(tmp_path: Path) -> None:
+    values = np.array([[1.23456789, 2.5, -0.000012345]])
+    path = write_mot(tmp_path / "m.mot", np.zeros(1), ["a", "b", "c"], values, decimals=[6, 2, 6])
+    assert path.read_text().splitlines()[-1] == "0.000000\t1.234568\t2.50\t-0.000012"
+    with pytest.raises(KinematicsInputError, match="2 decimals given for 3 columns"):
+        write_mot(tmp_path / "m.mot", np.zeros(1), ["a", "b", "c"], values, decimals=[6, 2])
