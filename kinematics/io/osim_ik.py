@@ -54,10 +54,13 @@ __all__ = [
 
 #: Coordinates no marker sees, held at the .mot values.
 KEPT_COORDINATES: tuple[str, ...] = tuple(c for c in MOT_ARM_COLUMNS if not c.startswith("wrist_"))
-#: Weight of the coordinate tasks that hold them (any positive weight keeps them exactly,
-#: since the free placement absorbs the arm; a large one makes the solver converge fast).
+#: Weight of the coordinate tasks that hold them. Any positive weight keeps them exactly,
+#: since the free placement absorbs the arm; a weight far from the markers' (1, in m²)
+#: makes the problem badly scaled and OpenSim's solver several times slower.
 KEPT_WEIGHT = 1.0
-ACCURACY = 1e-10
+#: The solver's accuracy. OpenSim's default, 1e-5, stops with up to 1° left on the distal
+#: joints (a 0.1 mm marker error on a 20 mm segment); 1e-7 leaves under 0.1°.
+ACCURACY = 1e-7
 
 
 @dataclass(frozen=True)
