@@ -22,8 +22,8 @@ sits above what a good capture gives; a task past it has markers the ``.mot`` do
 reproduce (mislabelled or swapped markers, wrong references, a ``.mot`` of another task).
 
 The IK differences measure how far two methods part on the same data, not an error of
-either: under 0.01 deg with exact markers; with 0.5 mm of noise about 0.8 deg on average
-over the hand coordinates and 2 deg on the worst one, with 1 mm 1.5 and 4-5 deg (the short
+either: about 0.05 deg with exact markers; with 0.5 mm of noise about 1 deg on average
+over the hand coordinates and 2 deg on the worst one, with 1 mm 2 and 4-5 deg (the short
 segments of the thumb and the little finger, where a millimetre is several degrees).
 :data:`MAX_IK_RMS_DEG` is the default limit of the largest per-coordinate RMS of the hand
 coordinates. The wrist and arm coordinates are reported but not held to it: the arm is
