@@ -16,6 +16,8 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from kinematics import markers
 from kinematics.io.angles_csv import write_angles_csv
 from kinematics.io.mot import write_mot
