@@ -34,7 +34,8 @@ Signs
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,7 @@ class Angle:
     proximal: str = ""  # proximal segment frame (hand angles)
     distal: str = ""  # distal segment frame (hand angles)
     in_mot: bool = True  # one of the 30 OpenSim coordinates
+    limits: tuple[float, float] | None = None  # physiological range, degrees (see LIMITS)
 
     @property
     def label(self) -> str:
@@ -82,7 +84,7 @@ def _joint_angles(
     """The flexion, abduction and axial entries of one hand joint (Z, X and Y)."""
     low = joint.lower()
     thumb = group == "thumb"
-    common = {
+    common: dict[str, Any] = {
         "joint": joint,
         "reference": reference,
         "group": group,
@@ -130,7 +132,7 @@ def _hand_angles() -> list[Angle]:
     ]
     # The UJI wrist: wrist frame -> metacarpal 3. Its F/E and Ab/Ad are named
     # flexion/deviation; they go to the .mot only when the task has no arm outputs.
-    wrist = {
+    wrist: dict[str, Any] = {
         "joint": "WRIST",
         "reference": "Ref1",
         "group": "wrist",
@@ -183,7 +185,56 @@ ARM_ANGLES: tuple[Angle, ...] = (
     _arm_angle("wrist_deviation", "WRIST", "WristAngles Z", _WRIST_SOURCE),
 )
 
-HAND_ANGLES: tuple[Angle, ...] = tuple(_hand_angles())
+
+def _limits() -> dict[str, tuple[float, float]]:
+    out: dict[str, tuple[float, float]] = {}
+    for f in FINGERS:
+        out |= {
+            f"mcp{f}_flexion": (-60.0, 110.0),
+            f"mcp{f}_abduction": (-45.0, 45.0),
+            f"pip{f}_flexion": (-35.0, 130.0),
+            f"dip{f}_flexion": (-45.0, 110.0),
+        }
+        # Degrees of freedom the joint lacks: they show marker and frame errors only.
+        out |= {
+            k: (-45.0, 45.0)
+            for k in (
+                f"mcp{f}_rotation",
+                f"pip{f}_abduction",
+                f"pip{f}_rotation",
+                f"dip{f}_abduction",
+                f"dip{f}_rotation",
+            )
+        }
+    out |= {
+        "cmc1_flexion": (-70.0, 70.0),
+        "cmc1_abduction": (-90.0, 60.0),
+        "cmc1_rotation": (-70.0, 70.0),
+        "mcp1_flexion": (-60.0, 110.0),
+        "mcp1_abduction": (-45.0, 45.0),
+        "mcp1_rotation": (-45.0, 45.0),
+        "ip1_flexion": (-60.0, 120.0),
+        "ip1_abduction": (-45.0, 45.0),
+        "ip1_rotation": (-45.0, 45.0),
+        "cmc4_flexion": (-25.0, 45.0),
+        "cmc5_flexion": (-25.0, 55.0),
+        "uji_wrist_flexion": (-100.0, 110.0),
+        "uji_wrist_deviation": (-50.0, 60.0),
+        "uji_wrist_rotation": (-60.0, 60.0),
+    }
+    for j in ("cmc4", "cmc5"):
+        out |= {f"{j}_abduction": (-45.0, 45.0), f"{j}_rotation": (-45.0, 45.0)}
+    return out
+
+
+#: Physiological range of every hand angle, degrees, as measured here (away from the
+#: reference postures, signs as above). Beyond it a hand does not go: the value comes from
+#: mislabelled markers or a wrong reference. The ranges are the largest passive ranges of
+#: motion in the clinical literature with a margin for marker placement; docs/quality.md
+#: gives them joint by joint with why. The arm angles, Vicon's, have none.
+LIMITS: dict[str, tuple[float, float]] = _limits()
+
+HAND_ANGLES: tuple[Angle, ...] = tuple(replace(a, limits=LIMITS[a.name]) for a in _hand_angles())
 ALL_ANGLES: tuple[Angle, ...] = ARM_ANGLES + HAND_ANGLES
 BY_NAME: dict[str, Angle] = {a.name: a for a in ALL_ANGLES}
 

@@ -13,7 +13,7 @@ Typical use::
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +37,8 @@ from kinematics.options import SIDE
 from kinematics.options import ProcessOptions as ProcessOptions  # part of this API
 from kinematics.options import problems as options_problems
 from kinematics.outputs import write_outputs as write_outputs  # part of this API
+from kinematics.quality import WARN, Finding
+from kinematics.quality.session import session_quality, task_quality, upload_findings
 from kinematics.results import AngleTable as AngleTable
 from kinematics.results import Problem as Problem
 from kinematics.results import SessionResult as SessionResult
@@ -142,9 +144,15 @@ def check_session(
         return problems
     try:
         mode = cmc34.resolve_cmc34(options.cmc34, [m.map.points for m in mapped])
-        for m in mapped:
-            cmc34.apply_cmc34(m.map.points, mode, source=m.capture.source)
-        _reference(mapped, mode, side)
+        pts = [cmc34.apply_cmc34(m.map.points, mode, source=m.capture.source)[0] for m in mapped]
+        sources = [m.capture.source for m in mapped]
+        found = upload_findings(
+            (sources[0], pts[0]), (sources[1], pts[1]), list(zip(sources[2:], pts[2:], strict=True))
+        )
+        problems += [Problem(f.source, f.message, code=f.code) for f in found]
+        # A reference refused for its posture or motion would only add a confusing message.
+        if not any(f.code.startswith("reference.") for f in found):
+            _reference(mapped, mode, side)
     except KinematicsInputError as exc:
         problems.append(Problem(_source_of(exc, roles), str(exc)))
     return problems
@@ -239,6 +247,21 @@ def _task_result(
     columns = dict(zip(table.names, table.values.T, strict=True))
     fills = dict(zip(table.names, table.filled.T, strict=True))
     singular, near, warnings = _gimbal_qc(capture.source, hand)
+    checked = task_quality(
+        points,
+        frames=table.frames,
+        source=capture.source,
+        raw_points=m.map.points,
+        ref1_pose=reference.ref1_pose,
+        ref2_pose=reference.ref2_pose,
+        posture=reference.posture,
+        angle_names=table.names,
+        angle_values=table.values,
+        missing_frames={str(q["name"]): int(q["missing_frames"]) for q in qc["markers"]},  # type: ignore[attr-defined]
+        derived=[k for k, how in qc["cmc34"].items() if how == "interpolated"],  # type: ignore[attr-defined]
+        extra=[Finding("task.gimbal", WARN, capture.source, w) for w in warnings],
+    )
+    table = replace(table, flags=checked.flags)
     qc.update(
         {
             "name": name,
@@ -254,6 +277,7 @@ def _task_result(
             "angles_missing_frames": {c: int(np.isnan(columns[c]).sum()) for c in mot},
             "angles_filled_frames": {c: int(fills[c].sum()) for c in mot},
             "unmatched_labels": list(m.map.unmatched),
+            "quality": checked.summary(table.frames),
         }
     )
     qc["warnings"] = warnings
@@ -382,6 +406,13 @@ def process_session(
         _task_result(m, reference, mode, side, options, name)
         for m, name in zip(mapped[2:], _task_names(tasks), strict=True)
     )
+    r1, r2 = (cmc34.apply_cmc34(m.map.points, mode, source=m.capture.source)[0] for m in mapped[:2])
+    quality = session_quality(
+        (ref1.source, r1),
+        (ref2.source, r2),
+        [(s.source, w) for s in (s1, s2) for w in s.warnings],
+        [(r.name, r.qc["quality"]) for r in results],  # type: ignore[misc]
+    )
     report: dict[str, object] = {
         "code_version": __version__,
         "parameters": options.as_dict(),
@@ -395,6 +426,7 @@ def process_session(
             "psi_deg": {k: float(np.degrees(v)) for k, v in reference.thumb.psi.items()},
         },
         "tasks": [r.qc for r in results],
+        "quality": quality,
         "angles": dictionary.as_records(),
     }
     return SessionResult(side=side, reference=reference, tasks=results, report=report)

@@ -33,6 +33,9 @@ class AngleTable:
         True where the angle uses a gap-filled marker sample.
     mot_columns : tuple of str
         The columns written to the ``.mot``, in order (without ``time``).
+    flags : ndarray of uint8, shape (n_frames,), optional
+        Per frame, the quality flag bits of :mod:`kinematics.quality.taskcheck` (0: nothing
+        found); None when the task was not checked.
     """
 
     frames: np.ndarray
@@ -41,6 +44,7 @@ class AngleTable:
     values: np.ndarray
     filled: np.ndarray
     mot_columns: tuple[str, ...] = field(default=())
+    flags: np.ndarray | None = None
 
     def column(self, name: str) -> np.ndarray:
         return self.values[:, self.names.index(name)]
@@ -77,3 +81,4 @@ class Problem:
 
     source: str  # file name
     message: str  # one sentence a person can act on
+    code: str = ""  # a quality check's code (kinematics.quality): a refusal one may override

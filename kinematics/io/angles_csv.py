@@ -1,8 +1,11 @@
 """The angle table of a task as CSV: every angle, with its fill flags.
 
-Header ``frame,time,<name>...,<name>_filled...``; one row per frame. Angles in degrees with
-a fixed number of decimals, an empty cell where an angle is missing; fill flags 1 where the
-angle uses a gap-filled marker sample, else 0.
+Header ``frame,time,<name>...,<name>_filled...,quality_flag``; one row per frame. Angles in
+degrees with a fixed number of decimals, an empty cell where an angle is missing; fill flags
+1 where the angle uses a gap-filled marker sample, else 0. ``quality_flag`` is the frame's
+quality flag (:mod:`kinematics.quality.taskcheck`): 0 where nothing was found, else the sum
+of 1 (a segment length off), 2 (two markers exchanged), 4 (a ghost or jumping marker) and
+8 (an angle beyond its physiological range).
 """
 
 from __future__ import annotations
@@ -46,13 +49,17 @@ def write_angles_csv(path: PathLike, table: AngleTable, *, decimals: int = 4) ->
             f"{out.name}: angle table of {len(table.names)} names, values {np.shape(table.values)},"
             f" filled {np.shape(table.filled)} and {table.frames.shape[0]} frames do not match"
         )
-    header = ",".join(["frame", "time", *table.names, *(f"{a}_filled" for a in table.names)])
+    flags = np.zeros(n, dtype=np.uint8) if table.flags is None else table.flags
+    header = ",".join(
+        ["frame", "time", *table.names, *(f"{a}_filled" for a in table.names), "quality_flag"]
+    )
     rows = iter_table(
         [
             (table.frames, 0),
             (table.time, 6),
             (table.values, decimals),
             (table.filled, 0),
+            (flags, 0),
         ],
         sep=",",
     )
