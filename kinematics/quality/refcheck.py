@@ -40,6 +40,8 @@ FLAT_BEND_DEG = 30.0
 SWAP_BEND_DEG = 5.0
 #: ... and Ref1's thumb this much more curled than Ref2's, degrees.
 SWAP_CURL_DEG = 5.0
+#: Frames (evenly spaced) a task's motion is estimated from.
+TASK_SAMPLE_FRAMES = 2000
 #: A static task whose finger bends are within this of a reference's (RMS) is named after it.
 SAME_POSTURE_DEG = 5.0
 
@@ -156,7 +158,11 @@ def check_task_moves(
         ``{"Ref1": pose, "Ref2": pose}`` (each marker ``(3,)``): a matching finger posture
         names the reference the task looks like.
     """
-    motion = marker_motion(points)
+    n = min((np.shape(p)[0] for p in points.values()), default=0)
+    # A statistic of the whole capture: evenly spaced frames estimate it as well, and a long
+    # task is not sorted marker by marker for it.
+    step = max(1, -(-n // TASK_SAMPLE_FRAMES))
+    motion = marker_motion({k: np.asarray(p)[::step] for k, p in points.items()})
     if not motion or max(motion.values()) > STILL_MM:
         return []
     like = "a static reference"

@@ -25,7 +25,6 @@ them, and warns otherwise. Everything is vectorised over frames.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -168,18 +167,22 @@ def _rigid_checks(
         return []
     names = sorted({m for a, b, _ in pairs for m in (a, b)})
     col = {m: i for i, m in enumerate(names)}
-    pts = np.stack([np.asarray(points[m], dtype=np.float64) for m in names], axis=1)  # (n, m, 3)
+    # Contiguous copies: the pipeline's markers are strided views of one (n, m, 3) array.
+    pts = [np.ascontiguousarray(points[m], dtype=np.float64) for m in names]  # each (n, 3)
     li = np.array([col[a] for a, _, _ in pairs])
     lj = np.array([col[b] for _, b, _ in pairs])
-    ref_len = np.array([ln for _, _, ln in pairs])
-    err = np.abs(np.linalg.norm(pts[:, li] - pts[:, lj], axis=-1) - ref_len)  # (n, k)
+    err = np.empty((n, len(pairs)))  # (n, k): |distance - reference length|, NaN if missing
+    for k, (a, b, ln) in enumerate(pairs):  # one vectorised pass per pair, over all frames
+        d = pts[col[a]] - pts[col[b]]
+        err[:, k] = np.abs(np.sqrt(np.einsum("ni,ni->n", d, d)) - ln)
     valid = np.isfinite(err)
     bad = valid & (err > LINK_TOLERANCE_MM)
     incidence = np.zeros((len(pairs), len(names)))
     incidence[np.arange(len(pairs)), li] = 1.0
     incidence[np.arange(len(pairs)), lj] = 1.0
-    n_valid = valid.astype(np.float64) @ incidence  # (n, m)
-    n_bad = bad.astype(np.float64) @ incidence
+    # Counts up to a few, exact in float32 (half the memory traffic of float64).
+    n_valid = valid.astype(np.float32) @ incidence.astype(np.float32)  # (n, m)
+    n_bad = bad.astype(np.float32) @ incidence.astype(np.float32)
     all_bad = (n_valid >= 1) & (n_bad == n_valid)
     # A marker with one rigid pair is blamed only when its partner is not itself to blame.
     primary = all_bad & (n_valid >= 2)
@@ -208,22 +211,20 @@ def _rigid_checks(
         flags[ghost.any(axis=1)] |= FLAG_GHOST
     if bad.any():
         flags[bad.any(axis=1)] |= FLAG_SEGMENT_LENGTH
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        marker_err = np.where(incidence.T[None, :, :] > 0, err[:, None, :], np.nan)
-        worst_err = np.nanmax(np.where(np.isfinite(marker_err), marker_err, -1.0), axis=-1)
     for i in np.flatnonzero(ghost.any(axis=0)):
         r = runs(ghost[:, i])
         count = int(ghost[:, i].sum())
         ranges = frame_ranges(r, frames)
+        own = err[ghost[:, i]][:, incidence[:, i] > 0]
+        off = float(np.max(own, where=np.isfinite(own), initial=0.0))
         out.append(
             Finding(
                 "task.ghost",
                 _level(count, n),
                 source,
                 f"{source}: marker {names[i]} leaves its place on the hand in "
-                f"{describe_ranges(ranges)} ({count} frames, up to "
-                f"{float(worst_err[ghost[:, i], i].max()):.0f} mm from where its neighbours "
+                f"{describe_ranges(ranges)} ({count} frames, up to {off:.0f} mm from where its "
+                "neighbours "
                 "put it): a ghost marker or a jumping label. Check its labelling in those "
                 "frames.",
                 ranges,
@@ -257,15 +258,19 @@ def _rigid_checks(
     return out
 
 
-def _swap_cost(x: np.ndarray, near: np.ndarray, partners: list[tuple[int, float]]) -> np.ndarray:
-    """Summed length errors of positions ``x`` (f, 3) to ``partners`` in ``near`` (f, m, 3)."""
-    idx = np.array([j for j, _ in partners])
-    ln = np.array([v for _, v in partners])
-    return np.abs(np.linalg.norm(x[:, None, :] - near[:, idx], axis=-1) - ln).sum(axis=1)
+def _swap_cost(
+    x: np.ndarray, pts: Sequence[np.ndarray], where: np.ndarray, partners: list[tuple[int, float]]
+) -> np.ndarray:
+    """Summed length errors of positions ``x`` (f, 3) to ``partners`` in frames ``where``."""
+    total = np.zeros(x.shape[0])
+    for j, ln in partners:
+        d = x - pts[j][where]
+        total += np.abs(np.sqrt(np.einsum("ni,ni->n", d, d)) - ln)
+    return total
 
 
 def _exchanges(
-    pts: np.ndarray,
+    pts: Sequence[np.ndarray],
     err: np.ndarray,
     incidence: np.ndarray,
     pairs: Sequence[tuple[str, str, float]],
@@ -276,13 +281,15 @@ def _exchanges(
     source: str,
 ) -> list[tuple[Finding, tuple[int, int, np.ndarray]]]:
     """Exchanged marker pairs, each with (index a, index b, its (n,) frame mask)."""
-    n = pts.shape[0]
+    n = err.shape[0]
     names = sorted(col, key=col.__getitem__)
     partners: dict[int, list[tuple[int, float]]] = {i: [] for i in range(len(names))}
     for a, b, ln in pairs:
         partners[col[a]].append((col[b], ln))
         partners[col[b]].append((col[a], ln))
-    load = np.nan_to_num(err) @ incidence  # (n, m): summed pair errors of each marker
+    # Summed pair errors of each marker (float32 is precise enough for a gate).
+    load = np.where(np.isnan(err), 0.0, err).astype(np.float32) @ incidence.astype(np.float32)
+    load = np.ascontiguousarray(load.T)  # (m, n): each marker's frames side by side
     candidates = [
         (col[a], col[b])
         for ia, a in enumerate(names)
@@ -297,14 +304,14 @@ def _exchanges(
     out = []
     for ia, ib in candidates:
         # Only frames where the pair carries enough error can gain enough by a swap.
-        where = np.flatnonzero(load[:, ia] + load[:, ib] > EXCHANGE_GAIN_MM)
+        where = np.flatnonzero(load[ia] + load[ib] > EXCHANGE_GAIN_MM)
         pa = [(j, ln) for j, ln in partners[ia] if j != ib]
         pb = [(j, ln) for j, ln in partners[ib] if j != ia]
         if where.size < MIN_RUN_FRAMES or not pa or not pb:
             continue
-        near, a_pts, b_pts = pts[where], pts[where, ia], pts[where, ib]
-        kept = _swap_cost(a_pts, near, pa) + _swap_cost(b_pts, near, pb)
-        swapped = _swap_cost(b_pts, near, pa) + _swap_cost(a_pts, near, pb)
+        a_pts, b_pts = pts[ia][where], pts[ib][where]
+        kept = _swap_cost(a_pts, pts, where, pa) + _swap_cost(b_pts, pts, where, pb)
+        swapped = _swap_cost(b_pts, pts, where, pa) + _swap_cost(a_pts, pts, where, pb)
         hit = (kept - swapped > EXCHANGE_GAIN_MM) & (swapped < EXCHANGE_RATIO * kept)
         mask = np.zeros(n, dtype=bool)
         mask[where[hit]] = True
