@@ -19,12 +19,16 @@ class Problem:
     ``field`` names the input: for a session ``"ref1"``, ``"ref2"``, ``"trials.<i>"`` (the
     i-th task, from 0), ``"subject"``, ``"options"``; for sharing ``"visibility"``,
     ``"shared_with"``, ``"consortium"``, ``"embargo_until"``, ``"release_to"``; ``""`` for
-    the whole request. ``file_name`` is the file concerned, or ``""``.
+    the whole request. ``file_name`` is the file concerned, or ``""``. ``overridable``
+    problems come from the quality checks of an upload (a moving or swapped reference, a
+    static task, a file already stored for the subject): the data can be processed, and a
+    user who knows better may store it anyway, with a reason. Others cannot be overridden.
     """
 
     field: str
     file_name: str
     message: str
+    overridable: bool = False
 
 
 class Refused(Exception):
@@ -36,3 +40,8 @@ class Refused(Exception):
 
     def for_field(self, field: str) -> list[str]:
         return [p.message for p in self.problems if p.field == field]
+
+    @property
+    def overridable(self) -> bool:
+        """Every problem may be overridden ("store anyway", with a reason)."""
+        return bool(self.problems) and all(p.overridable for p in self.problems)

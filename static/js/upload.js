@@ -144,6 +144,9 @@ function setUpSending(form) {
       return;
     }
     showProblems(form, body.problems);
+    // Refusals of the quality checks only: offer "Store anyway" (with a reason).
+    const anyway = document.getElementById("store-anyway");
+    if (anyway) anyway.hidden = !body.overridable;
     failed(
       "Nothing was stored or queued: " + body.detail +
         " Your files are still chosen: fix what is marked and press the button again.",

@@ -135,6 +135,12 @@ def sim_files(tmp_path_factory) -> SimFiles:
     return write_sim(tmp_path_factory.mktemp("sim"), seed=11, duration_s=3.0)
 
 
+@pytest.fixture(scope="session")
+def other_sim_files(tmp_path_factory) -> SimFiles:
+    """Another subject's simulated session: files whose SHA-256 differ from ``sim_files``."""
+    return write_sim(tmp_path_factory.mktemp("sim-other"), seed=12, duration_s=3.0)
+
+
 @pytest.fixture
 def submit(sim_files):
     """Upload the simulated session as ``user`` into ``lab``; returns the session.
@@ -162,8 +168,8 @@ def submit(sim_files):
             lab=lab,
             subject=kw.pop("subject", None) or SubjectSpec(code=code, hand_length_mm=185.0),
             date=kw.pop("date", dt.date(2026, 3, 2)),
-            ref1=ref1,
-            ref2=ref2,
+            ref1=kw.pop("ref1", ref1),
+            ref2=kw.pop("ref2", ref2),
             trials=trials,
             **kw,
         )

@@ -73,9 +73,11 @@ def test_deleting_a_session_removes_its_rows_and_bytes(
 
 
 def test_deleting_a_subject_removes_all_its_sessions(
-    manager, lab, submit, sim_files, processed, django_capture_on_commit_callbacks
+    manager, lab, submit, sim_files, other_sim_files, processed, django_capture_on_commit_callbacks
 ):
-    second = submit(manager, lab, subject=processed.subject, date=dt.date(2026, 3, 9))
+    second = submit(
+        manager, lab, subject=processed.subject, date=dt.date(2026, 3, 9), files=other_sim_files
+    )
     names = stored_names(processed) + stored_names(second)
     plan = deletion.plan_subject(manager, processed.subject)
     assert (plan.sessions, plan.trials, plan.runs) == (2, 2, 2)

@@ -147,9 +147,11 @@ def test_a_viewer_of_the_lab_may_download(client, make_user, lab, processed):
 
 
 @pytest.fixture
-def same_day(user, lab, submit, sent, processed):
+def same_day(user, lab, submit, sent, processed, other_sim_files):
     """A second processed session of the subject of ``processed``, on the same day."""
-    second = submit(user, lab, subject=processed.subject, date=processed.date)
+    second = submit(
+        user, lab, subject=processed.subject, date=processed.date, files=other_sim_files
+    )
     process_run.apply(args=[sent[-1]])
     return processed, second
 

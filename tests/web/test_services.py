@@ -255,9 +255,13 @@ def test_a_subject_code_is_unique_within_a_lab_but_not_across_labs(
     assert Subject.objects.filter(code="S01").count() == 2
 
 
-def test_a_second_session_of_an_existing_subject_reuses_it(user, lab, submit, sent):
+def test_a_second_session_of_an_existing_subject_reuses_it(
+    user, lab, submit, other_sim_files, sent
+):
     first = submit(user, lab, code="S01")
-    second = submit(user, lab, subject=first.subject, date=dt.date(2026, 4, 1))
+    second = submit(
+        user, lab, subject=first.subject, date=dt.date(2026, 4, 1), files=other_sim_files
+    )
     assert second.subject == first.subject
     assert Subject.objects.count() == 1
 

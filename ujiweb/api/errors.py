@@ -38,6 +38,12 @@ SERVER_ERROR = (
     "again later, and tell them if it keeps happening."
 )
 
+#: Added to the detail of an upload refused by the quality checks only.
+OVERRIDE_HINT = (
+    " To store the session anyway, send the same request again with override_reason saying "
+    "why; the reason is kept with the session and in the lab's activity log."
+)
+
 
 def body(detail: str, problems: list[dict] | None = None) -> dict:
     return {"detail": detail, "problems": problems or []}
@@ -57,13 +63,18 @@ def exception_handler(exc, context):
         request.accepted_media_type = "application/json"
     headers: dict[str, str] = {}
     if isinstance(exc, Refused):
-        problems = [problem(p.field, p.message, p.file_name) for p in exc.problems]
+        problems = [
+            problem(p.field, p.message, p.file_name) | {"overridable": p.overridable}
+            for p in exc.problems
+        ]
         n = len(problems)
         detail = (
             problems[0]["message"]
             if n == 1
             else f"{n} problems were found; nothing was changed. Each is listed in problems."
         )
+        if exc.overridable:
+            detail += OVERRIDE_HINT
         code, data = status.HTTP_422_UNPROCESSABLE_ENTITY, body(detail, problems)
     elif isinstance(exc, RunInProgress):
         code, data = status.HTTP_409_CONFLICT, body(str(exc))

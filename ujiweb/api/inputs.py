@@ -141,6 +141,16 @@ class SessionUpload(OptionFields):
     date = serializers.DateField()
     protocol = serializers.CharField(required=False, allow_blank=True, max_length=200, default="")
     notes = serializers.CharField(required=False, allow_blank=True, default="")
+    override_reason = serializers.CharField(
+        required=False,
+        allow_blank=True,
+        default="",
+        max_length=2000,
+        help_text=(
+            "Store the session even though the quality checks refuse it (problems marked "
+            "overridable), and why. Kept with the session and in the lab's activity log."
+        ),
+    )
     ref1 = serializers.FileField(allow_empty_file=True, help_text="Static reference: flat hand.")
     ref2 = serializers.FileField(allow_empty_file=True, help_text="Static reference: thumb.")
     tasks = serializers.ListField(

@@ -16,7 +16,7 @@ from rest_framework import serializers
 from kinematics.options import OPTIONS
 from ujiweb.access import policy
 from ujiweb.labs.models import Lab
-from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus
+from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, Verdict
 from ujiweb.studies.models import FEIX_GRASPS, Session, StoredFile, Subject, Trial
 
 
@@ -24,6 +24,12 @@ class Problem(serializers.Serializer):
     field = serializers.CharField(help_text="The request field, e.g. ref1, trials.0, date.")
     file = serializers.CharField(help_text="The uploaded file's name, when it is about a file.")
     message = serializers.CharField()
+    overridable = serializers.BooleanField(
+        required=False,
+        help_text=(
+            "An upload refusal of the quality checks: send override_reason to store anyway."
+        ),
+    )
 
 
 class Error(serializers.Serializer):
@@ -146,6 +152,22 @@ class RunBrief(serializers.Serializer):
     status = serializers.ChoiceField(choices=RunStatus.choices)
     progress = serializers.FloatField()
     stage = serializers.CharField()
+    verdict = serializers.ChoiceField(choices=Verdict.choices, allow_null=True)
+
+
+class Quality(serializers.Serializer):
+    verdict = serializers.ChoiceField(
+        choices=Verdict.choices, allow_null=True, help_text="pass, warn or fail (docs/quality.md)."
+    )
+    reasons = serializers.ListField(child=serializers.CharField())
+    run = serializers.UUIDField(help_text="The run whose results are shown.")
+
+
+class StoredAnyway(serializers.Serializer):
+    reason = serializers.CharField()
+    by = serializers.CharField(allow_null=True)
+    at = serializers.DateTimeField()
+    problems = Problem(many=True)
 
 
 class TrialBrief(serializers.ModelSerializer):
@@ -165,6 +187,8 @@ class SessionSerializer(serializers.ModelSerializer):
     sharing = serializers.SerializerMethodField()
     n_trials = serializers.IntegerField()
     latest_run = serializers.SerializerMethodField()
+    quality = serializers.SerializerMethodField()
+    stored_anyway = serializers.SerializerMethodField()
     permissions = serializers.SerializerMethodField()
 
     class Meta:
@@ -180,6 +204,8 @@ class SessionSerializer(serializers.ModelSerializer):
             "sharing",
             "n_trials",
             "latest_run",
+            "quality",
+            "stored_anyway",
             "created_at",
             "permissions",
         ]
@@ -208,6 +234,21 @@ class SessionSerializer(serializers.ModelSerializer):
     def get_latest_run(self, obj: Session) -> dict | None:
         return obj.latest_run  # set by processing.selectors.attach_latest_runs
 
+    @extend_schema_field(Quality(allow_null=True))
+    def get_quality(self, obj: Session) -> dict | None:
+        return obj.quality  # set by processing.selectors.attach_latest_runs
+
+    @extend_schema_field(StoredAnyway(allow_null=True))
+    def get_stored_anyway(self, obj: Session) -> dict | None:
+        if not obj.override_reason:
+            return None
+        return {
+            "reason": obj.override_reason,
+            "by": obj.override_by.get_username() if obj.override_by_id else None,
+            "at": obj.override_at,
+            "problems": obj.override_problems,
+        }
+
     @extend_schema_field(Permissions)
     def get_permissions(self, obj: Session) -> dict:
         return _permissions(self.context, obj.subject.lab_id)
@@ -231,6 +272,10 @@ class ResultBrief(serializers.Serializer):
     run = serializers.UUIDField()
     n_frames = serializers.IntegerField()
     rate_hz = serializers.FloatField()
+    verdict = serializers.ChoiceField(
+        choices=Verdict.choices, allow_null=True, help_text="pass, warn or fail (docs/quality.md)."
+    )
+    reasons = serializers.ListField(child=serializers.CharField())
 
 
 class TrialSerializer(serializers.ModelSerializer):
@@ -275,6 +320,7 @@ class TrialResultBrief(serializers.Serializer):
     n_frames = serializers.IntegerField()
     rate_hz = serializers.FloatField()
     first_frame = serializers.IntegerField()
+    verdict = serializers.CharField()
 
 
 class RunSerializer(serializers.ModelSerializer):
@@ -293,6 +339,8 @@ class RunSerializer(serializers.ModelSerializer):
             "progress",
             "stage",
             "error",
+            "verdict",
+            "verdict_reasons",
             "attempts",
             "finished",
             "parameters",

@@ -10,13 +10,17 @@ JSON::
 
     {"result": id, "trial": id, "run": id, "rate_hz": 100.0, "first_frame": 1,
      "n_frames": n, "frames": [1, 2, ...], "time": [0.0, 0.01, ...],
+     "quality_flag": [0, 0, 2, ...],
      "angles": {"mcp2_flexion": {"values": [12.3456, null, ...],
                                  "filled": [false, true, ...]}, ...}}
 
 ``values`` are degrees with 4 decimals, ``null`` for a missing sample; ``filled`` is true
 where the sample uses a gap-filled marker; ``time`` is seconds from the first frame (6
-decimals). CSV is the library's angle table layout: ``frame,time,<angle>...,
-<angle>_filled...``, an empty cell for a missing sample, flags 1 or 0.
+decimals); ``quality_flag`` is each frame's quality flag (0: nothing found; else the sum of
+1 segment length, 2 marker exchange, 4 ghost or jumping marker, 8 angle beyond its
+physiological range; docs/quality.md). CSV is the library's angle table layout:
+``frame,time,<angle>...,<angle>_filled...,quality_flag``, an empty cell for a missing sample,
+flags 1 or 0.
 """
 
 from __future__ import annotations
@@ -79,7 +83,8 @@ def angles_json(columns: AngleData, meta: dict) -> bytes:
     )
     parts = [head[:-1].encode(), b',"frames":[']
     parts += [_rows(columns.frames[np.newaxis, :], 0)[0], b'],"time":[']
-    parts += [_rows(columns.time[np.newaxis, :], TIME_DECIMALS)[0], b'],"angles":{']
+    parts += [_rows(columns.time[np.newaxis, :], TIME_DECIMALS)[0], b'],"quality_flag":[']
+    parts += [_rows(_quality(columns)[np.newaxis, :], 0)[0], b'],"angles":{']
     value_rows = _rows(values, ANGLE_DECIMALS)
     flag_rows = _flags(np.asarray(columns.filled, dtype=bool).T)
     for i, name in enumerate(columns.names):
@@ -99,14 +104,23 @@ def angles_json(columns: AngleData, meta: dict) -> bytes:
 
 def angles_csv(columns: AngleData) -> bytes:
     """The CSV text of ``columns`` (the library's angle table layout)."""
-    header = ",".join(["frame", "time", *columns.names, *(f"{a}_filled" for a in columns.names)])
+    header = ",".join(
+        ["frame", "time", *columns.names, *(f"{a}_filled" for a in columns.names), "quality_flag"]
+    )
     rows = iter_table(
         [
             (columns.frames, 0),
             (columns.time, TIME_DECIMALS),
             (columns.values, ANGLE_DECIMALS),
             (np.asarray(columns.filled, np.float64), 0),
+            (_quality(columns), 0),
         ],
         sep=",",
     )
     return header.encode() + b"\n" + b"".join(rows)
+
+
+def _quality(columns: AngleData) -> np.ndarray:
+    n = columns.frames.shape[0]
+    flags = columns.quality_flags
+    return np.zeros(n, dtype=np.int32) if flags is None else np.asarray(flags, dtype=np.int32)

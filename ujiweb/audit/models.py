@@ -27,6 +27,7 @@ class AuditAction(models.TextChoices):
     MEMBER_ADDED = "member_added", "Member added"
     MEMBER_ROLE_CHANGED = "member_role_changed", "Member's role changed"
     MEMBER_REMOVED = "member_removed", "Member removed"
+    STORED_ANYWAY = "stored_anyway", "Stored despite the checks"
 
 
 class AuditEvent(models.Model):

@@ -60,14 +60,19 @@ and the adaptation of the UJI-Hand model to the Vicon Upper Limb model.
 Files
 -----
 metadata.json         subject (pseudonymous code only), session, trials with their labels,
-                      processing parameters, code version and input SHA-256 checksums
-qc_report.json        quality control: gaps, gap filling, reference spreads, parameters
+                      processing parameters, code version and input SHA-256 checksums,
+                      the quality verdict (pass, warn or fail) of the session and of each
+                      trial with its reasons, and whether it was stored despite the checks
+qc_report.json        quality control: gaps, gap filling, reference spreads, parameters,
+                      the quality checks' findings with their frames
 model.osim            OpenSim model of this subject's hand (when present)
 motions/*.mot         OpenSim motions: the thorax placement in the lab, then the model's
                       angles (degrees; translations in metres)
 markers/*.trc         the measured markers, for OpenSim
 angles/*_angles.csv   every angle, including axial rotations and the UJI wrist, with flags
-                      marking samples that use gap-filled markers
+                      marking samples that use gap-filled markers, and a quality_flag per
+                      frame (0: nothing found; 1 segment length, 2 marker exchange, 4 ghost
+                      marker, 8 angle beyond its physiological range, added up)
 ik/*_ik_setup.xml     OpenSim inverse kinematics of each task, ready to run
 
 OpenSim
@@ -187,7 +192,17 @@ def metadata(run: ProcessingRun, results) -> dict:
             "date": session.date.isoformat(),
             "side": session.side,
             "protocol": session.protocol,
+            "stored_anyway": (
+                {
+                    "reason": session.override_reason,
+                    "at": session.override_at.isoformat() if session.override_at else None,
+                    "problems": [p["message"] for p in session.override_problems],
+                }
+                if session.override_reason
+                else None
+            ),
         },
+        "quality": {"verdict": run.verdict or None, "reasons": run.verdict_reasons},
         "run": {
             "id": str(run.public_id),
             "created_at": run.created_at.isoformat(),
@@ -211,6 +226,10 @@ def metadata(run: ProcessingRun, results) -> dict:
                 "n_frames": r.n_frames,
                 "rate_hz": r.rate_hz,
                 "first_frame": r.first_frame,
+                "quality": {
+                    "verdict": r.verdict or None,
+                    "reasons": (r.qc.get("quality") or {}).get("reasons", []),
+                },
                 "files": {
                     "mot": f"motions/{r.name}.mot" if r.mot else None,
                     "trc": f"markers/{r.name}.trc" if r.trc else None,

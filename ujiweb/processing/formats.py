@@ -20,6 +20,9 @@ first_frame        int32, ()
 marker_names       str, ()                JSON list of the marker names (m)
 markers            float32, (n, m, 3)     millimetres, lab frame, NaN where missing
 marker_filled_bits uint8                  ``np.packbits`` of the (n, m) fill mask
+quality_flags      uint8, (n,)            per frame the quality flag bits
+                                          (``kinematics.quality.taskcheck``); absent in
+                                          tables written before the checks: read as 0
 =================  =====================  ===========================================
 
 ``allow_pickle`` is never needed to read it.
@@ -67,6 +70,7 @@ class AngleData:
     marker_names: tuple[str, ...] = ()
     markers: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3), dtype=np.float32))
     marker_filled: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    quality_flags: np.ndarray | None = None  # uint8 (n_frames,)
 
     def column(self, name: str) -> np.ndarray:
         return self.values[:, self.names.index(name)]
@@ -99,6 +103,11 @@ def angle_table_bytes(task: TaskResult) -> bytes:
         marker_names=np.array(json.dumps(marker_names)),
         markers=points,
         marker_filled_bits=np.packbits(fills.ravel()),
+        quality_flags=(
+            np.zeros(n, dtype=np.uint8)
+            if table.flags is None
+            else np.asarray(table.flags, dtype=np.uint8)
+        ),
     )
     return buf.getvalue()
 
@@ -153,6 +162,9 @@ def read_angle_table(
             filled=filled,
             rate_hz=float(z["rate_hz"]),
             first_frame=int(z["first_frame"]),
+            quality_flags=(
+                z["quality_flags"] if "quality_flags" in z.files else np.zeros(n, dtype=np.uint8)
+            ),
             **extra,
         )
 

@@ -26,6 +26,14 @@ class RunStatus(models.TextChoices):
 ACTIVE_STATUSES = (RunStatus.QUEUED, RunStatus.RUNNING)
 
 
+class Verdict(models.TextChoices):
+    """The quality verdict of a run or a trial result (kinematics.quality, docs/quality.md)."""
+
+    PASS = "pass", "Pass"
+    WARN = "warn", "Warning"
+    FAIL = "fail", "Fail"
+
+
 class ProcessingRun(models.Model):
     LAB_LOOKUP = "session__subject__lab"
     SESSION_LOOKUP = "session"
@@ -62,6 +70,9 @@ class ProcessingRun(models.Model):
     model_file = models.ForeignKey(
         StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
     )
+    # The session's quality verdict and its reasons, from the report; "" until it succeeds.
+    verdict = models.CharField(max_length=8, choices=Verdict.choices, blank=True)
+    verdict_reasons = models.JSONField(default=list, blank=True)
 
     class Meta:
         ordering = ["-created_at"]
@@ -119,6 +130,8 @@ class TrialResult(models.Model):
         StoredFile, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
     )
     qc = models.JSONField(default=dict, blank=True)
+    # The trial's quality verdict; its reasons and flagged frames are in qc["quality"].
+    verdict = models.CharField(max_length=8, choices=Verdict.choices, blank=True)
 
     class Meta:
         ordering = ["run", "trial__position"]

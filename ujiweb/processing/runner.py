@@ -130,7 +130,12 @@ def execute(claim: Claim) -> None:
         timings["total_s"] = time.perf_counter() - started
         lease.check()
         if not worker.record_success(
-            claim, outputs=outputs, report=report, model=model, timings=timings
+            claim,
+            outputs=outputs,
+            report=report,
+            model=model,
+            timings=timings,
+            quality=result.report["quality"],  # type: ignore[arg-type]
         ):
             raise ClaimLost(f"run {claim.run_id}: claim lost before the results were recorded")
     _remove_dead_attempts(run.session.subject.lab, run, claim.attempt)

@@ -57,7 +57,8 @@ def with_results(trials: models.QuerySet[Trial], processed: bool = True) -> mode
 
 def attach_latest_results(trials: list[Trial]) -> list[Trial]:
     """Set ``latest_result`` on each of ``trials`` (already read through a selector): the
-    newest succeeded result as ``{"id", "run", "n_frames", "rate_hz"}``, or None.
+    newest succeeded result as ``{"id", "run", "n_frames", "rate_hz", "verdict", "reasons"}``,
+    or None.
 
     One query for the whole list, made after pagination: correlated subqueries in the list
     query itself would be evaluated for every row a deep page skips.
@@ -67,7 +68,15 @@ def attach_latest_results(trials: list[Trial]) -> list[Trial]:
             trial__in=[t.pk for t in trials], run__status=RunStatus.SUCCEEDED
         )
         .order_by("trial_id", "-run__created_at")
-        .values("trial_id", "public_id", "run__public_id", "n_frames", "rate_hz")
+        .values(
+            "trial_id",
+            "public_id",
+            "run__public_id",
+            "n_frames",
+            "rate_hz",
+            "verdict",
+            "qc__quality__reasons",
+        )
     )
     newest: dict[int, dict] = {}
     for r in rows:
@@ -78,6 +87,8 @@ def attach_latest_results(trials: list[Trial]) -> list[Trial]:
                 "run": r["run__public_id"],
                 "n_frames": r["n_frames"],
                 "rate_hz": r["rate_hz"],
+                "verdict": r["verdict"] or None,
+                "reasons": r["qc__quality__reasons"] or [],
             },
         )
     for t in trials:
@@ -87,7 +98,9 @@ def attach_latest_results(trials: list[Trial]) -> list[Trial]:
 
 def attach_latest_runs(sessions: list[Session]) -> list[Session]:
     """Set ``latest_run`` on each of ``sessions`` (already read through a selector): the
-    newest run as ``{"id", "status", "progress", "stage"}``, or None (one query).
+    newest run as ``{"id", "status", "progress", "stage", "verdict"}``, or None; and
+    ``quality``: the newest succeeded run's ``{"verdict", "reasons", "run"}``, or None (the
+    results shown are that run's). Two queries.
 
     The one way to show the newest run of many sessions (the dashboard, the API lists),
     called on the page of rows shown: correlated subqueries in the list query itself would
@@ -96,17 +109,35 @@ def attach_latest_runs(sessions: list[Session]) -> list[Session]:
     rows = (
         ProcessingRun.objects.filter(session__in=[s.pk for s in sessions])
         .order_by("session_id", "-created_at")
-        .values("session_id", "public_id", "status", "progress", "stage")
+        .values("session_id", "public_id", "status", "progress", "stage", "verdict")
     )
     newest: dict[int, dict] = {}
     for r in rows:
         newest.setdefault(
             r["session_id"],
             {"id": r["public_id"], "status": r["status"], "progress": r["progress"],
-             "stage": r["stage"]},
+             "stage": r["stage"], "verdict": r["verdict"] or None},
         )  # fmt: skip
+    done = (
+        ProcessingRun.objects.filter(
+            session__in=[s.pk for s in sessions], status=RunStatus.SUCCEEDED
+        )
+        .order_by("session_id", "-created_at")
+        .values("session_id", "public_id", "verdict", "verdict_reasons")
+    )
+    quality: dict[int, dict] = {}
+    for r in done:
+        quality.setdefault(
+            r["session_id"],
+            {
+                "verdict": r["verdict"] or None,
+                "reasons": r["verdict_reasons"],
+                "run": r["public_id"],
+            },
+        )
     for s in sessions:
         s.latest_run = newest.get(s.pk)
+        s.quality = quality.get(s.pk)
     return sessions
 
 

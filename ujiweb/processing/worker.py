@@ -195,8 +195,12 @@ def record_success(
     report: NewFile | None,
     model: NewFile | None,
     timings: dict,
+    quality: dict | None = None,
 ) -> bool:
     """Store every result row of the run and mark it succeeded, in one transaction.
+
+    ``quality`` is the report's session verdict (``{"verdict", "reasons", ...}``); each
+    trial's verdict is read from its ``qc["quality"]``.
 
     Idempotent: results of an earlier attempt (there are none unless a previous attempt
     committed and then lost its claim, which the token prevents) are replaced, so writing
@@ -237,6 +241,7 @@ def record_success(
                 mot=stored(out.mot),
                 trc=stored(out.trc),
                 qc=out.qc,
+                verdict=(out.qc.get("quality") or {}).get("verdict", ""),
             )
             summaries += [AngleSummary(trial_result=result, **row) for row in out.summaries]
         AngleSummary.objects.bulk_create(summaries)
@@ -247,6 +252,8 @@ def record_success(
         run.stage = "Done"
         run.finished_at = timezone.now()
         run.timings = timings
+        run.verdict = (quality or {}).get("verdict", "")
+        run.verdict_reasons = list((quality or {}).get("reasons", []))
         run.save(
             update_fields=[
                 "report",
@@ -256,6 +263,8 @@ def record_success(
                 "stage",
                 "finished_at",
                 "timings",
+                "verdict",
+                "verdict_reasons",
             ]
         )
     return True

@@ -255,6 +255,14 @@ class Session(models.Model):
         null=True, blank=True, help_text="From this date on the session is read as release_to."
     )
     release_to = models.CharField(max_length=16, choices=Release.choices, blank=True)
+    # Stored despite refusals of the upload checks ("store anyway"): why, by whom, when, and
+    # what the checks said ([{"field", "file", "message"}]). Empty reason: stored normally.
+    override_reason = models.TextField(blank=True)
+    override_problems = models.JSONField(default=list, blank=True)
+    override_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL, related_name="+"
+    )
+    override_at = models.DateTimeField(null=True, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
     created_by = models.ForeignKey(
         settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL, related_name="+"

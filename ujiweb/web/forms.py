@@ -101,6 +101,16 @@ class SessionUploadForm(ProcessOptionsForm):
     ref1 = forms.FileField(label="Ref1", help_text="Static reference: flat hand.")
     ref2 = forms.FileField(label="Ref2", help_text="Static reference: thumb curled.")
 
+    # Shown once the quality checks refuse the files: store them anyway, saying why.
+    store_anyway = forms.BooleanField(required=False, label="Store anyway")
+    override_reason = forms.CharField(
+        required=False,
+        max_length=2000,
+        label="Why",
+        widget=forms.Textarea(attrs={"rows": 2}),
+        help_text="Kept with the session and in the lab's activity log.",
+    )
+
     def __init__(self, *args, labs, subjects, **kwargs):
         super().__init__(*args, **kwargs)
         self.fields["lab"].queryset = labs
@@ -113,7 +123,16 @@ class SessionUploadForm(ProcessOptionsForm):
         data = super().clean()
         if data.get("subject") is None and not (data.get("subject_code") or "").strip():
             self.add_error("subject_code", "Choose a subject, or give the new subject a code.")
+        if data.get("store_anyway") and not (data.get("override_reason") or "").strip():
+            self.add_error(
+                "override_reason", "Say why the session should be stored despite the checks."
+            )
         return data
+
+    def reason_to_store_anyway(self) -> str:
+        """The reason to store despite the checks, or "" when "Store anyway" is not ticked."""
+        data = self.cleaned_data
+        return (data.get("override_reason") or "").strip() if data.get("store_anyway") else ""
 
     def subject_input(self) -> Subject | SubjectSpec:
         data = self.cleaned_data

@@ -77,8 +77,10 @@ def test_the_csv_series_is_the_angle_table_layout(api, trial, stored):
         "ip1_flexion",
         "mcp2_flexion_filled",
         "ip1_flexion_filled",
+        "quality_flag",
     ]
     assert len(rows) == 1 + result.n_frames
+    assert {r[-1] for r in rows[1:]} == {"0"}  # a good simulated trial: nothing flagged
     column = table.names.index("mcp2_flexion")
     got = np.array([float(r[2]) if r[2] else np.nan for r in rows[1:]])
     np.testing.assert_allclose(got, table.values[:, column], atol=6e-5, equal_nan=True)
@@ -132,9 +134,11 @@ def test_the_mot_trc_model_and_bundle_are_the_stored_bytes(api, processed, trial
 
 
 def test_the_api_bundle_carries_the_same_name_as_the_page_download(
-    api, client, user, lab, submit, sent, processed
+    api, client, user, lab, submit, sent, processed, other_sim_files
 ):
-    second = submit(user, lab, subject=processed.subject, date=processed.date)
+    second = submit(
+        user, lab, subject=processed.subject, date=processed.date, files=other_sim_files
+    )
     process_run.apply(args=[sent[-1]])
     client.force_login(user)
     headers = set()

@@ -82,8 +82,10 @@ def test_missing_fields_are_listed_one_by_one(api, lab):
     assert {"date", "ref1", "ref2"} <= fields
 
 
-def test_a_subject_is_named_by_id_or_by_a_new_code_not_both(api, lab, sim_files, submit, sent):
-    existing = submit(api_user(lab), lab, code="S01").subject
+def test_a_subject_is_named_by_id_or_by_a_new_code_not_both(
+    api, lab, sim_files, other_sim_files, submit, sent
+):
+    existing = submit(api_user(lab), lab, code="S01", files=other_sim_files).subject
     body = upload_body(lab, sim_files, subject=str(existing.public_id))
     response = api.post(URL, body, format="multipart")
     assert response.status_code == 400

@@ -147,6 +147,8 @@ class SessionViewSet(ApiViewSet):
             options=parsed.options(ProcessOptions()),
             protocol=d["protocol"],
             notes=d["notes"],
+            override_reason=d["override_reason"],
+            via="api",
         )
         return Response(self._detail(session), status=status.HTTP_201_CREATED)
 

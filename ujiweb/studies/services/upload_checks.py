@@ -25,7 +25,7 @@ from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
 from ujiweb.problems import Problem
 from ujiweb.studies import files
-from ujiweb.studies.models import FEIX_GRASPS, FileKind, StoredFile
+from ujiweb.studies.models import FEIX_GRASPS, FileKind, StoredFile, Subject
 
 log = logging.getLogger(__name__)
 
@@ -202,7 +202,39 @@ def check_files(
     for problem in problems:
         keys = names.get(problem.source) or ["options" if problem.source == "options" else ""]
         for key in keys:
-            out.problems.append(Problem(key, problem.source, problem.message))
+            out.problems.append(
+                Problem(key, problem.source, problem.message, overridable=bool(problem.code))
+            )
+    return out
+
+
+def duplicate_problems(checked: CheckedFiles, subject: Subject) -> list[Problem]:
+    """Files already stored for ``subject`` (same SHA-256), one warning per file.
+
+    A lab uploading a session twice, or a task file under two labels, pools the same
+    measurement twice; the warning can be overridden (a reference reused on purpose).
+    """
+    by_sha = {staged.sha256: key for key, staged in checked.staged.items()}
+    found: dict[str, StoredFile] = {}
+    for stored in StoredFile.objects.filter(
+        session__subject=subject, kind=FileKind.UPLOAD, sha256__in=list(by_sha)
+    ).select_related("session"):
+        found.setdefault(stored.sha256, stored)
+    out = []
+    for sha, key in by_sha.items():
+        if sha in found:
+            name, earlier = checked.staged[key].name, found[sha]
+            out.append(
+                Problem(
+                    key,
+                    name,
+                    f"{name} is already stored for subject {subject.code}: the same file "
+                    f"(SHA-256 {sha[:12]}…) is {earlier.original_name} of the session of "
+                    f"{earlier.session.date:%Y-%m-%d}. Store it anyway only if you mean to "
+                    "keep it twice.",
+                    overridable=True,
+                )
+            )
     return out
 
 

@@ -38,6 +38,7 @@ def upload(request):
     form = SessionUploadForm(request.POST, request.FILES, **form_args)
     tasks = TaskFormSet(request.POST, request.FILES, prefix="tasks")
     status = 400
+    overridable = False
     if form.is_valid() and tasks.is_valid():
         try:
             session = services.submit_session(
@@ -50,9 +51,11 @@ def upload(request):
                 trials=[f.upload() for f in tasks.kept_forms()],
                 options=form.options(),
                 protocol=form.cleaned_data["protocol"],
+                override_reason=form.reason_to_store_anyway(),
             )
         except services.Refused as rejected:
             attach_problems(form, tasks, rejected)
+            overridable = rejected.overridable
             status = 422
         else:
             messages.success(request, "The files passed the checks; the session is queued.")
@@ -65,8 +68,9 @@ def upload(request):
             return redirect(url)
     if "application/json" in request.headers.get("Accept", ""):
         problems = form_problems(form, tasks, request.FILES)
-        return JsonResponse({"detail": _detail(problems), "problems": problems}, status=status)
-    context = {"form": form, "tasks": tasks, "rejected": True}
+        body = {"detail": _detail(problems), "problems": problems, "overridable": overridable}
+        return JsonResponse(body, status=status)
+    context = {"form": form, "tasks": tasks, "rejected": True, "overridable": overridable}
     return render(request, "web/upload.html", context, status=status)
 
 
