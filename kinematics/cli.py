@@ -58,6 +58,13 @@ def _cmd_process(args: argparse.Namespace) -> int:
     )
     for path in pipeline.write_outputs(result, args.out):
         print(path)
+    # The files are written whatever the checks say; a person reading the terminal should
+    # still learn that the session looks wrong (report.json says how).
+    quality = result.report["quality"]
+    if quality["verdict"] != "pass":  # type: ignore[index]
+        print(f"quality: {quality['verdict']}", file=sys.stderr)  # type: ignore[index]
+        for reason in quality["reasons"]:  # type: ignore[index]
+            print(f"  {reason}", file=sys.stderr)
     return 0
 
 

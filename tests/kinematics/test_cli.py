@@ -184,3 +184,22 @@ def test_a_simulated_session_without_axial_rotation_passes_validate_opensim(tmp_
     done = run("validate-opensim", str(out))
     assert done.returncode == 0, done.stdout + done.stderr
     assert "grasp" in done.stdout and "RMS 0.00" in done.stdout
+
+
+def test_process_says_on_stderr_when_a_session_fails_the_quality_checks(simulated, tmp_path):
+    done = process(
+        simulated / "ref2.csv", simulated / "ref1.csv", simulated / "grasp.csv", tmp_path
+    )
+    assert done.returncode == 0, done.stderr  # the files are still written
+    lines = done.stderr.splitlines()
+    assert lines[0] == "quality: fail"
+    assert "looks like the thumb posture" in lines[1] and "were they swapped?" in lines[1]
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["quality"]["verdict"] == "fail"
+
+
+def test_process_is_silent_on_stderr_for_a_good_session(simulated, tmp_path):
+    done = process(
+        simulated / "ref1.csv", simulated / "ref2.csv", simulated / "grasp.csv", tmp_path
+    )
+    assert done.returncode == 0 and done.stderr == ""
