@@ -21,6 +21,7 @@ from ujiweb.problems import Refused
 from ujiweb.processing import formats
 from ujiweb.processing.models import RunStatus, Verdict
 from ujiweb.processing.tasks import process_run
+from ujiweb.studies import services as studies
 from ujiweb.studies.models import Session
 from ujiweb.studies.services import TrialUpload
 
@@ -147,6 +148,29 @@ def test_the_same_files_for_another_subject_are_not_duplicates(user, lab, submit
     submit(user, lab, code="S01")
     submit(user, lab, code="S02")
     assert Session.objects.count() == 2
+
+
+def test_a_session_stored_anyway_takes_a_new_task_but_not_a_static_one(
+    user, lab, submit, sim_files, sent
+):
+    ref1, ref2, task = swapped_uploads(sim_files)
+    session = submit(
+        user, lab, ref1=ref1, ref2=ref2, trials=[TrialUpload(file=task)], override_reason="ok"
+    )
+    process_run.apply(args=[sent[-1]])
+    # The references' refusal was overridden once; a task added later is judged on its own.
+    trial, _ = studies.add_trial(
+        user=user,
+        session=session,
+        upload=TrialUpload(file=upload(sim_files.task, "t2.csv")),
+        reprocess=False,
+    )
+    assert trial.position == 1
+    static = TrialUpload(file=upload(sim_files.ref1, "still.csv"))
+    with pytest.raises(Refused) as caught:
+        studies.add_trial(user=user, session=session, upload=static, reprocess=False)
+    assert [p.field for p in caught.value.problems] == ["trials.2"]
+    assert "still.csv: no marker of this task moves" in caught.value.problems[0].message
 
 
 # --- The form and the API: the same messages ----------------------------------------------------

@@ -63,8 +63,8 @@ def replace_file(
             if k != key
         }
         checked = check_files(directory, {key: upload}, options, fixed=fixed)
-        if checked.problems:
-            raise Refused(checked.problems)
+        if problems := _raised_by(checked.problems, key):
+            raise Refused(problems)
         saved: list[str] = []
         try:
             with transaction.atomic():
@@ -112,8 +112,8 @@ def add_trial(
             for k, f in current.items()
         }
         checked = check_files(directory, {key: upload.file}, options, fixed=fixed)
-        if checked.problems:
-            raise Refused(checked.problems)
+        if problems := _raised_by(checked.problems, key):
+            raise Refused(problems)
         saved: list[str] = []
         try:
             with transaction.atomic():
@@ -151,3 +151,18 @@ def _current_files(session: Session) -> dict[str, StoredFile]:
     for trial in session.trials.select_related("file"):
         current[f"trials.{trial.position}"] = trial.file
     return current
+
+
+def _raised_by(problems: list[Problem], key: str) -> list[Problem]:
+    """The problems the new file of field ``key`` brings.
+
+    The quality checks' (overridable) refusals of the session's other files were there
+    before, and stored anyway: they do not block a new file. A new reference is judged with
+    the other reference, since the checks look at the pair (swapped, the same capture).
+    """
+    refs = ("ref1", "ref2")
+    return [
+        p
+        for p in problems
+        if not p.overridable or p.field == key or (key in refs and p.field in refs)
+    ]
