@@ -251,7 +251,10 @@ GROUPS: tuple[str, ...] = ("arm", "wrist", "thumb", "index", "middle", "ring", "
 
 def as_records() -> list[dict[str, object]]:
     """The dictionary as JSON-ready records (for reports, pages and the API)."""
-    return [a.__dict__.copy() for a in ALL_ANGLES]
+    return [
+        {**a.__dict__, "limits": list(a.limits) if a.limits is not None else None}
+        for a in ALL_ANGLES
+    ]
 
 
 #: The model's 25 anatomical angles (the seed paper's): the 23 hand coordinates of the .mot

@@ -7,7 +7,7 @@ from django.db import migrations, models
 
 class Migration(migrations.Migration):
     dependencies = [
-        ("studies", "0003_file_sessions"),
+        ("studies", "0005_consortium_in_labs"),
         migrations.swappable_dependency(settings.AUTH_USER_MODEL),
     ]
 
