@@ -16,6 +16,11 @@ def refuse_unknown(query, accepted: Iterable[str]) -> None:
     answer a different question than the one asked, without saying so."""
     names = list(dict.fromkeys(accepted))
     unknown = [name for name in query if name not in names]
+    # A NUL character is no text the database stores or compares: refused here, for every
+    # parameter, instead of failing in the query.
+    with_nul = [name for name in query if any("\x00" in v for v in query.getlist(name))]
+    if with_nul and not unknown:
+        raise ValidationError({name: ["the value contains a NUL character"] for name in with_nul})
     if not unknown:
         return
     takes = ", ".join(names) if names else "no query parameters"

@@ -73,3 +73,10 @@ def test_endpoints_of_one_object_are_strict_too(api, world):
         assert api.get(url, {"bogus": "1"}).status_code == 400, url
     angles = _fill("/api/v1/trials/{id}/angles/", world)
     assert api.get(angles, {"angles": "mcp2_flexion", "format": "csv"}).status_code == 200
+
+
+@pytest.mark.parametrize("path", ["/api/v1/sessions/", "/api/v1/summaries/"])
+def test_a_nul_character_in_a_parameter_is_a_400(api, path):
+    response = api.get(path, {"protocol": "SH\x00AP"})
+    assert response.status_code == 400
+    assert response.json()["problems"][0]["field"] == "protocol"
