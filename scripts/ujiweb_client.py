@@ -27,7 +27,10 @@ What it does, in order:
    already there.
 
 Uploads are not retried after a network error (the upload may have arrived); run the
-script again: it finds what arrived by checksum. Reads are retried a few times.
+script again: it finds what arrived by checksum. Reads are retried a few times. An answer
+503 with ``Retry-After`` (the server's database is briefly unreachable; nothing was stored)
+is retried, uploads included, after the wait the server asks for (at most
+``MAX_RETRY_AFTER`` seconds at a time).
 
 Exit status: 0 when every session was uploaded (or already was) and processed, 1 when some
 session was refused or its run failed, 2 for a usage or manifest error.
@@ -63,6 +66,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import email.utils
 import hashlib
 import json
 import os
@@ -93,6 +97,8 @@ TRIAL_FIELDS = {
 }
 KNOWN = set(REQUIRED) | set(SUBJECT_FIELDS) | set(SESSION_FIELDS) | set(TRIAL_FIELDS)
 TRANSIENT = (502, 503, 504)
+# A server asking for a longer pause than this is waited for this long, then asked again.
+MAX_RETRY_AFTER = 120.0
 
 
 class ManifestError(Exception):
@@ -228,21 +234,31 @@ class Api:
 
     def request(self, method: str, path: str, **kwargs) -> requests.Response:
         """One request. A GET is retried with a growing pause on connection errors and
-        502-504; an upload is not (it may have arrived: a rerun finds it by checksum)."""
+        502-504; an upload is not (it may have arrived: a rerun finds it by checksum). A 503
+        with Retry-After is retried whatever the method, after the pause it asks for."""
         url = path if path.startswith("http") else self.base + path
         kwargs.setdefault("timeout", 600)
-        tries = self.retries + 1 if method == "GET" else 1
+        tries = self.retries + 1
         for attempt in range(tries):
             last = attempt == tries - 1
+            pause = 2.0**attempt
+            for f in kwargs.get("files") or []:
+                f[1][1].seek(0)  # a retried upload sends its files again from the start
             try:
                 response = self.http.request(method, url, **kwargs)
             except (requests.ConnectionError, requests.Timeout):
-                if last:
+                if last or method != "GET":
                     raise
             else:
-                if response.status_code not in TRANSIENT or last:
+                wait = retry_after(response)
+                if wait is not None:
+                    # The server says nothing was done and when to come back: any method.
+                    pause = wait
+                elif response.status_code not in TRANSIENT or method != "GET":
                     break
-            time.sleep(2**attempt)
+                if last:
+                    break
+            time.sleep(pause)
         if response.status_code >= 400:
             raise _error(response)
         return response
@@ -258,6 +274,26 @@ class Api:
             if not page["next"]:
                 return rows
             page = self.request("GET", page["next"]).json()
+
+
+def retry_after(response: requests.Response) -> float | None:
+    """Seconds to wait before sending again, when the answer is 503 with Retry-After.
+
+    Retry-After is either seconds or an HTTP date (RFC 9110, section 10.2.3); an unreadable
+    value counts as one second.
+    """
+    if response.status_code != 503 or "Retry-After" not in response.headers:
+        return None
+    value = response.headers["Retry-After"].strip()
+    try:
+        seconds = float(value)
+    except ValueError:
+        try:
+            when = email.utils.parsedate_to_datetime(value)
+            seconds = when.timestamp() - time.time()
+        except (TypeError, ValueError):
+            seconds = 1.0
+    return min(max(seconds, 0.0), MAX_RETRY_AFTER)
 
 
 def _error(response: requests.Response) -> ApiError:

@@ -143,6 +143,8 @@ MIDDLEWARE = [
     "django.contrib.auth.middleware.AuthenticationMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
+    # Last, so that it sees the exceptions of the views first.
+    "ujiweb.unavailable.DatabaseUnavailableMiddleware",
 ]
 
 ROOT_URLCONF = "ujiweb.urls"
@@ -277,6 +279,13 @@ CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 CELERY_TASK_SERIALIZER = "json"
 CELERY_ACCEPT_CONTENT = ["json"]
 CELERY_WORKER_HIJACK_ROOT_LOGGER = False
+# When the broker connection is lost, let running runs go on (Celery 5's default, which
+# Celery 6 turns to True, cancelling them). A run's ownership is its claim and lease in the
+# database, not the broker message: it records its results once, and the redelivered
+# message finds the run done. Cancelling would throw away minutes of work at every broker
+# restart and compute the run again.
+# https://docs.celeryq.dev/en/stable/userguide/configuration.html#worker-cancel-long-running-tasks-on-connection-loss
+CELERY_WORKER_CANCEL_LONG_RUNNING_TASKS_ON_CONNECTION_LOSS = False
 CELERY_BROKER_TRANSPORT_OPTIONS: dict[str, object] = {}
 if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
     # Redis redelivers an unacknowledged message (its worker machine vanished) after this
@@ -306,6 +315,9 @@ UJIWEB_RUN_RETRY_DELAY_SECONDS = env_float("UJIWEB_RUN_RETRY_DELAY_SECONDS", 10.
 UJIWEB_RUN_MAX_ATTEMPTS = env_int("UJIWEB_RUN_MAX_ATTEMPTS", 3, minimum=1)
 # How many times a delivery waits for another worker's live lease before giving up.
 UJIWEB_RUN_MAX_WAITS = env_int("UJIWEB_RUN_MAX_WAITS", 30, minimum=0)
+
+# Seconds a client is asked to wait (Retry-After of a 503) while the database is unreachable.
+UJIWEB_RETRY_AFTER_SECONDS = env_int("UJIWEB_RETRY_AFTER_SECONDS", 10, minimum=1)
 
 # --- Security behind a proxy (production) -------------------------------------------------
 

@@ -14,3 +14,6 @@ urlpatterns = [
 # The pages; guarded only while that module is being written alongside this one.
 if importlib.util.find_spec("ujiweb.web.urls") is not None:
     urlpatterns.append(path("", include("ujiweb.web.urls")))
+
+# A database outage met outside a view is answered 503 with Retry-After, not 500.
+handler500 = "ujiweb.unavailable.server_error"

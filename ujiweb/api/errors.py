@@ -5,7 +5,9 @@
 ``ref1``, ``trials.0`` for the first task file, ``date``; ``file`` the uploaded file's name
 when the problem is in a file). A request the API cannot serve because of what was sent is
 never a 500: bad parameters are 400, refused uploads and settings 422, a busy session 409.
-An unexpected error is logged with its traceback and answered with a plain 500 message.
+While the database cannot be reached the answer is 503 with ``Retry-After`` (nothing was
+stored; the same request succeeds later). An unexpected error is logged with its traceback
+and answered with a plain 500 message.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from rest_framework.renderers import JSONRenderer
 from rest_framework.response import Response
 from rest_framework.views import set_rollback
 
+from ujiweb import unavailable
 from ujiweb.problems import Refused
 from ujiweb.processing.services import RunInProgress
 
@@ -111,6 +114,10 @@ def exception_handler(exc, context):
         if getattr(exc, "wait", None):
             headers["Retry-After"] = str(int(exc.wait))
         code, data = exc.status_code, body(_text(exc.detail))
+    elif isinstance(exc, unavailable.DATABASE_UNAVAILABLE):
+        log.warning("database unavailable in %s: %s", _where(request), exc)
+        headers["Retry-After"] = unavailable.retry_after()
+        code, data = status.HTTP_503_SERVICE_UNAVAILABLE, body(unavailable.MESSAGE)
     else:
         log.error("unexpected error in %s", _where(request), exc_info=exc)
         code, data = status.HTTP_500_INTERNAL_SERVER_ERROR, body(SERVER_ERROR)
