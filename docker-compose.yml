@@ -1,6 +1,11 @@
 # Production-like stack: PostgreSQL, Redis, the web process (gunicorn), workers and a shared
 # media volume. Workers scale: docker compose up -d --scale worker=4
 # Needs DJANGO_SECRET_KEY (and optionally the rest of .env.example) in the environment or .env.
+#
+# Files in S3-compatible object storage instead of the media volume: the "s3" profile adds a
+# MinIO server and creates the bucket; point the application at it with
+#   STORAGE_BACKEND=s3 AWS_S3_ENDPOINT_URL=http://s3:9000 docker compose --profile s3 up -d
+# (or set STORAGE_BACKEND=s3 and the AWS_* variables for an S3 service of your own).
 
 x-app: &app
   build:
@@ -15,6 +20,11 @@ x-app: &app
     DJANGO_ALLOWED_HOSTS: ${DJANGO_ALLOWED_HOSTS:-localhost,127.0.0.1}
     DJANGO_CSRF_TRUSTED_ORIGINS: ${DJANGO_CSRF_TRUSTED_ORIGINS:-}
     STORAGE_BACKEND: ${STORAGE_BACKEND:-local}
+    AWS_STORAGE_BUCKET_NAME: ${AWS_STORAGE_BUCKET_NAME:-ujiweb}
+    AWS_S3_ENDPOINT_URL: ${AWS_S3_ENDPOINT_URL:-}
+    AWS_S3_REGION_NAME: ${AWS_S3_REGION_NAME:-us-east-1}
+    AWS_ACCESS_KEY_ID: ${AWS_ACCESS_KEY_ID:-ujiweb}
+    AWS_SECRET_ACCESS_KEY: ${AWS_SECRET_ACCESS_KEY:-ujiweb-change-me}
     UJIWEB_MEDIA_ROOT: /data/media
   volumes:
     - media:/data/media
@@ -48,6 +58,41 @@ services:
       timeout: 3s
       retries: 20
     restart: unless-stopped
+
+  s3:
+    # S3-compatible object storage (profile "s3"); its credentials are the application's.
+    image: minio/minio:latest
+    profiles: ["s3"]
+    command: ["server", "/data", "--address", ":9000"]
+    environment:
+      MINIO_ROOT_USER: ${AWS_ACCESS_KEY_ID:-ujiweb}
+      MINIO_ROOT_PASSWORD: ${AWS_SECRET_ACCESS_KEY:-ujiweb-change-me}
+    volumes:
+      - s3data:/data
+    healthcheck:
+      test: ["CMD", "mc", "ready", "local"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    restart: unless-stopped
+
+  s3-bucket:
+    # Creates the bucket once (the application does not create buckets).
+    image: minio/mc:latest
+    profiles: ["s3"]
+    entrypoint: ["/bin/sh", "-c"]
+    command:
+      - >-
+        mc alias set local http://s3:9000 "$$MINIO_ROOT_USER" "$$MINIO_ROOT_PASSWORD" &&
+        mc mb --ignore-existing "local/$$BUCKET"
+    environment:
+      MINIO_ROOT_USER: ${AWS_ACCESS_KEY_ID:-ujiweb}
+      MINIO_ROOT_PASSWORD: ${AWS_SECRET_ACCESS_KEY:-ujiweb-change-me}
+      BUCKET: ${AWS_STORAGE_BUCKET_NAME:-ujiweb}
+    restart: "no"
+    depends_on:
+      s3:
+        condition: service_healthy
 
   migrate:
     <<: *app
@@ -90,3 +135,4 @@ volumes:
   pgdata:
   redisdata:
   media:
+  s3data:

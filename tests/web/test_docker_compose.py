@@ -108,3 +108,34 @@ def test_every_variable_the_settings_read_is_in_the_example_file():
     read |= set(re.findall(r'os\.environ(?:\.get)?[\(\[]\s*"([A-Z0-9_]+)"', settings_text))
     example = set(re.findall(r"^([A-Z0-9_]+)=", (ROOT / ".env.example").read_text(), re.M))
     assert read - example == set()
+
+
+def test_object_storage_is_offered_in_a_profile_that_the_application_can_point_at(spec):
+    services = spec["services"]
+    assert services["s3"]["profiles"] == ["s3"] and services["s3-bucket"]["profiles"] == ["s3"]
+    assert services["s3"]["image"].startswith("minio/minio")
+    assert "s3data:/data" in services["s3"]["volumes"] and "s3data" in spec["volumes"]
+    assert services["s3-bucket"]["depends_on"]["s3"]["condition"] == "service_healthy"
+    for name in ("web", "worker"):
+        env = services[name]["environment"]
+        assert env["STORAGE_BACKEND"] == "${STORAGE_BACKEND:-local}"
+        for variable in ("AWS_STORAGE_BUCKET_NAME", "AWS_S3_ENDPOINT_URL", "AWS_ACCESS_KEY_ID",
+                         "AWS_SECRET_ACCESS_KEY"):  # fmt: skip
+            assert f"${{{variable}:-" in env[variable], (name, variable)
+    # The server's root credentials are the ones the application signs its requests with.
+    assert services["s3"]["environment"]["MINIO_ROOT_USER"] == "${AWS_ACCESS_KEY_ID:-ujiweb}"
+
+
+@needs_compose
+def test_docker_compose_accepts_the_s3_profile_and_keeps_it_out_of_the_default_stack(tmp_path):
+    out = subprocess.run(
+        [*COMPOSE_CMD, "--env-file", empty_env(tmp_path), "-f", str(COMPOSE), "--profile", "s3",
+         "config"],
+        capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=60,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    services = yaml.safe_load(out.stdout)["services"]
+    # Services with a profile start only when it is asked for (--profile s3).
+    assert services["s3"]["profiles"] == ["s3"] and services["s3-bucket"]["profiles"] == ["s3"]
+    assert all("profiles" not in services[name] for name in ("db", "redis", "web", "worker"))
+    assert services["web"]["environment"]["AWS_S3_ENDPOINT_URL"] in ("", None)
