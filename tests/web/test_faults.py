@@ -186,7 +186,14 @@ def probe_during_outage(rig: Rig) -> dict:
     return {"status": response.status_code, "retry_after": response.headers.get("Retry-After")}
 
 
-def inject(kind: str, rig: Rig, lab, uploader: Uploader, n: int, probes: list) -> Fault:
+def inject(
+    kind: str, rig: Rig, lab, uploader: Uploader, n: int, probes: list, stuck: set[int]
+) -> Fault:
+    """Upload ``n`` sessions, inject the fault, and wait for the runs it struck.
+
+    Runs ``stuck`` after an earlier fault are left out of this one's figures, and the runs
+    this one leaves unfinished at its deadline join them.
+    """
     fault = Fault(kind)
     for _ in range(n if kind != KINDS[5] else n // 2):
         uploader.upload()
@@ -229,7 +236,7 @@ def inject(kind: str, rig: Rig, lab, uploader: Uploader, n: int, probes: list) -
         time.sleep(1)
         rig.redis.start()
     fault.ended = fault.ended or time.monotonic()
-    fault.affected |= active_runs(lab)
+    fault.affected = (fault.affected | active_runs(lab)) - stuck
     deadline = fault.ended + RECOVERY_DEADLINE_S
     while time.monotonic() < deadline:
         left = ProcessingRun.objects.filter(pk__in=fault.affected, status__in=ACTIVE_STATUSES)
@@ -238,9 +245,13 @@ def inject(kind: str, rig: Rig, lab, uploader: Uploader, n: int, probes: list) -
             break
         time.sleep(0.1)
     else:
-        fault.lost = ProcessingRun.objects.filter(
-            pk__in=fault.affected, status__in=ACTIVE_STATUSES
-        ).count()
+        lost = set(
+            ProcessingRun.objects.filter(
+                pk__in=fault.affected, status__in=ACTIVE_STATUSES
+            ).values_list("pk", flat=True)
+        )
+        fault.lost = len(lost)
+        stuck |= lost
     return fault
 
 
@@ -265,7 +276,7 @@ def orphaned_files(lab, media_root: Path) -> list[str]:
 
 
 def report_text(faults: list[Fault], summary: dict) -> str:
-    lines = ["", "fault                                      affected  recovered in   lost"]
+    lines = ["", "fault (runs it struck; time until all of them finished; runs left unfinished)"]
     for f in faults:
         took = f"{f.recovered_s:8.1f} s" if f.recovered_s is not None else "     never"
         lines.append(f"{f.kind:42s} {len(f.affected):8d}  {took}   {f.lost:4d}  {f.note}")
@@ -283,10 +294,11 @@ def test_every_run_survives_killed_workers_and_database_and_broker_outages(
     per_fault = max(2, SESSIONS // len(schedule))
     faults: list[Fault] = []
     probes: list[dict] = []
+    stuck: set[int] = set()
     started = time.monotonic()
     for k, kind in enumerate(schedule):
         n = per_fault if k < len(schedule) - 1 else max(2, SESSIONS - uploader.count)
-        faults.append(inject(kind, rig, lab, uploader, n, probes))
+        faults.append(inject(kind, rig, lab, uploader, n, probes, stuck))
     deadline = time.monotonic() + RECOVERY_DEADLINE_S
     while active_runs(lab) and time.monotonic() < deadline:
         time.sleep(0.2)
