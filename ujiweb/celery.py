@@ -4,7 +4,9 @@ import logging
 import os
 
 from celery import Celery
-from celery.signals import worker_init
+from celery.signals import worker_init, worker_ready, worker_shutdown
+
+from ujiweb.processing import scratch
 
 logger = logging.getLogger(__name__)
 
@@ -26,3 +28,31 @@ def _compile_kernels(**_kwargs):
     from kinematics.warmup import compile_kernels
 
     logger.info("kinematics kernels ready in %.1f s", compile_kernels())
+
+
+_sweeper = None
+
+
+@worker_init.connect
+def _own_temporary_folder(**_kwargs):
+    """Remove what killed workers left, then give this worker (and its pool, forked later) a
+    temporary folder of its own; see ``ujiweb.processing.scratch``."""
+    scratch.enter_worker_folder()
+
+
+@worker_ready.connect
+def _start_sweeping(**_kwargs):
+    """Publish again, periodically, the runs no worker holds; see ``ujiweb.processing.sweep``."""
+    global _sweeper
+    # Imported here: this module is imported while Django sets up (ujiweb/__init__.py),
+    # before the models the sweep queries can be.
+    from ujiweb.processing.sweep import Sweeper
+
+    _sweeper = Sweeper().start()
+
+
+@worker_shutdown.connect
+def _stop_sweeping(**_kwargs):
+    if _sweeper is not None:
+        _sweeper.stop()
+    scratch.leave_worker_folder()

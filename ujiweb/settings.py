@@ -311,10 +311,26 @@ UJIWEB_RUN_LEASE_SECONDS = env_float("UJIWEB_RUN_LEASE_SECONDS", 60.0, minimum=1
 # Bounded retries of transient failures (database or storage unreachable).
 UJIWEB_RUN_MAX_RETRIES = env_int("UJIWEB_RUN_MAX_RETRIES", 3, minimum=0)
 UJIWEB_RUN_RETRY_DELAY_SECONDS = env_float("UJIWEB_RUN_RETRY_DELAY_SECONDS", 10.0, minimum=0.0)
-# Claims of a run whose worker died before it is given up as failed.
+# Workers lost (killed, out of memory, past the hard time limit) before a run is given up.
 UJIWEB_RUN_MAX_ATTEMPTS = env_int("UJIWEB_RUN_MAX_ATTEMPTS", 3, minimum=1)
 # How many times a delivery waits for another worker's live lease before giving up.
 UJIWEB_RUN_MAX_WAITS = env_int("UJIWEB_RUN_MAX_WAITS", 30, minimum=0)
+# Every worker sweeps this often for runs whose task must be sent again (processing.sweep):
+# never published (the broker was down), or running with an expired lease (worker killed).
+UJIWEB_RUN_SWEEP_SECONDS = env_float("UJIWEB_RUN_SWEEP_SECONDS", 15.0, minimum=0.1)
+# A queued run whose task the broker accepted this long ago is published again, in case the
+# broker lost it; a second delivery is harmless, so this only bounds the wait.
+UJIWEB_RUN_REQUEUE_SECONDS = env_float("UJIWEB_RUN_REQUEUE_SECONDS", 600.0, minimum=1.0)
+# Time limits of a run (processing.limits): soft = base + per MB of input; hard = soft + grace.
+UJIWEB_RUN_TIME_LIMIT_BASE_SECONDS = env_float(
+    "UJIWEB_RUN_TIME_LIMIT_BASE_SECONDS", 300.0, minimum=1.0
+)
+UJIWEB_RUN_TIME_LIMIT_SECONDS_PER_MB = env_float(
+    "UJIWEB_RUN_TIME_LIMIT_SECONDS_PER_MB", 10.0, minimum=0.0
+)
+UJIWEB_RUN_TIME_LIMIT_GRACE_SECONDS = env_float(
+    "UJIWEB_RUN_TIME_LIMIT_GRACE_SECONDS", 60.0, minimum=1.0
+)
 
 # Seconds a client is asked to wait (Retry-After of a 503) while the database is unreachable.
 UJIWEB_RETRY_AFTER_SECONDS = env_int("UJIWEB_RETRY_AFTER_SECONDS", 10, minimum=1)

@@ -6,11 +6,13 @@ import datetime as dt
 
 import numpy as np
 import pytest
+from celery.exceptions import SoftTimeLimitExceeded
+from django.db import OperationalError
 from django.utils import timezone
 
 from kinematics import pipeline
 from kinematics.pipeline import ProcessOptions
-from ujiweb.processing import formats, services, tasks, worker
+from ujiweb.processing import formats, limits, runner, services, tasks, worker
 from ujiweb.processing.formats import round_values
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
 from ujiweb.processing.tasks import process_run
@@ -188,7 +190,7 @@ def test_a_run_whose_workers_keep_dying_is_given_up_as_failed(queued, settings):
     assert process_run.apply(args=[queued.pk]).get() == "abandoned"
 
     run = ProcessingRun.objects.get(pk=queued.pk)
-    assert run.status == RunStatus.FAILED and run.error == worker.ABANDONED
+    assert run.status == RunStatus.FAILED and run.error == worker.abandoned_message(2)
     assert run.attempts == 2
 
 
@@ -221,7 +223,8 @@ def test_a_storage_outage_is_retried_a_bounded_number_of_times_then_fails(
 
     assert isinstance(outcome.result, ConnectionError)
     run = ProcessingRun.objects.get(pk=queued.pk)
-    assert run.status == RunStatus.FAILED and run.error == tasks.UNREACHABLE
+    assert run.status == RunStatus.FAILED
+    assert run.error == tasks.unreachable_message(3, ConnectionError())
     assert run.attempts == 3 and len(calls) == 3
 
 
@@ -256,3 +259,131 @@ def test_an_unexpected_error_fails_the_run_without_showing_the_traceback(queued,
     run = ProcessingRun.objects.get(pk=queued.pk)
     assert run.status == RunStatus.FAILED and run.error == tasks.INTERNAL_ERROR
     assert "ZeroDivisionError" in run.error_detail and run.attempts == 1
+
+
+# --- Outages and lost workers are told apart (no message lost, honest messages) -------------
+
+
+def test_a_message_that_arrives_while_the_database_is_unreachable_is_retried_not_lost(
+    queued, settings, monkeypatch
+):
+    settings.UJIWEB_RUN_RETRY_DELAY_SECONDS = 0
+    real_claim = worker.claim_run
+    calls = []
+
+    def database_down_once(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise OperationalError("connection to server at 127.0.0.1 failed")
+        return real_claim(*args, **kwargs)
+
+    monkeypatch.setattr(worker, "claim_run", database_down_once)
+
+    assert process_run.apply(args=[queued.pk]).get() == "succeeded"
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.SUCCEEDED and len(calls) == 2
+
+
+def test_errors_that_leave_the_run_unreleased_resume_it_without_counting_a_lost_worker(
+    queued, settings, monkeypatch
+):
+    # Dropped database connections: the run fails mid-way and, the database being down at
+    # that moment too, cannot even be given back to the queue; its lease stays live.
+    settings.UJIWEB_RUN_RETRY_DELAY_SECONDS = 0
+    settings.UJIWEB_RUN_MAX_RETRIES = 3
+    real_execute = runner.execute
+    calls = []
+
+    def dropped_connection(claim):
+        calls.append(1)
+        if len(calls) <= 3:
+            raise OperationalError("server closed the connection unexpectedly")
+        return real_execute(claim)
+
+    def unreachable(*args, **kwargs):
+        raise OperationalError("connection refused")
+
+    monkeypatch.setattr(runner, "execute", dropped_connection)
+    monkeypatch.setattr(worker, "release_for_retry", unreachable)
+
+    assert process_run.apply(args=[queued.pk]).get() == "succeeded"
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.SUCCEEDED
+    assert (run.attempts, run.lost_workers) == (4, 0)
+
+
+def test_an_outage_that_outlasts_the_retries_says_so_and_blames_no_worker(
+    queued, settings, monkeypatch
+):
+    settings.UJIWEB_RUN_RETRY_DELAY_SECONDS = 0
+    settings.UJIWEB_RUN_MAX_RETRIES = 2
+
+    def dropped_connection(*args, **kwargs):
+        raise OperationalError("server closed the connection unexpectedly")
+
+    monkeypatch.setattr(runner, "execute", dropped_connection)
+    monkeypatch.setattr(worker, "release_for_retry", dropped_connection)
+
+    process_run.apply(args=[queued.pk])
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.FAILED and run.lost_workers == 0
+    assert run.error == tasks.unreachable_message(3, OperationalError())
+    assert "3 times in a row (OperationalError)" in run.error and "lost" not in run.error
+
+
+# --- A failed run keeps no file ---------------------------------------------------------------
+
+
+def run_files(media_root, run) -> list[str]:
+    folder = media_root / f"labs/{run.session.subject.lab.public_id}/runs/{run.public_id}"
+    return sorted(str(p) for p in folder.rglob("*") if p.is_file())
+
+
+def test_a_run_that_fails_after_storing_results_leaves_no_file_behind(
+    queued, media_root, monkeypatch
+):
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug while recording")
+
+    monkeypatch.setattr(worker, "record_success", broken)
+
+    process_run.apply(args=[queued.pk])
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.FAILED
+    assert run_files(media_root, run) == []
+
+
+def test_a_run_given_up_after_its_workers_died_removes_what_they_stored(
+    queued, settings, media_root
+):
+    settings.UJIWEB_RUN_MAX_ATTEMPTS = 1
+    dead = worker.claim_run(queued.pk, worker="oom:1")
+    lab = queued.session.subject.lab
+    folder = media_root / f"labs/{lab.public_id}/runs/{queued.public_id}/a{dead.attempt}/x"
+    folder.mkdir(parents=True)
+    (folder / "grasp.mot").write_text("half-written")
+    ProcessingRun.objects.filter(pk=queued.pk).update(
+        heartbeat_at=timezone.now() - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS + 1)
+    )
+
+    assert process_run.apply(args=[queued.pk]).get() == "abandoned"
+    assert run_files(media_root, queued) == []
+
+
+# --- Time limits ------------------------------------------------------------------------------
+
+
+def test_a_run_past_its_soft_time_limit_fails_with_a_message_that_says_so(queued, monkeypatch):
+    def stuck(*args, **kwargs):
+        raise SoftTimeLimitExceeded()  # what the pool raises in the task at the soft limit
+
+    monkeypatch.setattr(pipeline, "process_session", stuck)
+
+    assert process_run.apply(args=[queued.pk]).get() == "failed"
+
+    run = ProcessingRun.objects.get(pk=queued.pk)
+    assert run.status == RunStatus.FAILED
+    assert run.error == limits.message(limits.limits_of(run))
+    assert "time limit" in run.error and "MB" in run.error

@@ -54,6 +54,12 @@ class ProcessingRun(models.Model):
     # Seconds spent per stage: queued, read, compute, write, store, total.
     timings = models.JSONField(default=dict, blank=True)
     attempts = models.PositiveIntegerField(default=0, help_text="Claims by a worker.")
+    lost_workers = models.PositiveIntegerField(
+        default=0, help_text="Claims that took over from a worker that disappeared."
+    )
+    # When the task was last handed to the broker (None: never, e.g. it was down); the sweep
+    # (processing.sweep) publishes again from it.
+    published_at = models.DateTimeField(null=True, blank=True)
     worker = models.CharField(max_length=200, blank=True, help_text="host:pid of the claim.")
     # Set on each claim; only the holder of the current token may write progress or results.
     claim_token = models.UUIDField(null=True, blank=True)

@@ -8,7 +8,11 @@ then storing each trial's files and summaries (50 to 95 %, one step per trial). 
 written at the end, in one transaction, only while this worker still holds the claim.
 
 Result files go to ``labs/<lab>/runs/<run>/a<attempt>/<trial>/``: a redelivered message
-(attempt 2) never reads or overwrites the bytes of a dead attempt.
+(attempt 2) never reads or overwrites the bytes of a dead attempt. An attempt that ends in
+any other way than success removes the files it stored; the files of an attempt whose worker
+was killed go when a later attempt succeeds, or when the run is given up. Local files are
+staged in a temporary folder removed when the attempt ends (:mod:`ujiweb.processing.scratch`
+removes those of killed processes).
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from kinematics import pipeline
 from kinematics.capture import Capture
 from kinematics.io import read_untrusted
 from ujiweb.labs.models import Lab
-from ujiweb.processing import formats, worker
+from ujiweb.processing import formats, limits, worker
 from ujiweb.processing.models import ProcessingRun
 from ujiweb.processing.worker import Claim, NewFile, TrialOutput
 from ujiweb.studies import files
@@ -51,9 +55,11 @@ class Lease:
     found the claim gone.
     """
 
-    def __init__(self, claim: Claim):
+    def __init__(self, claim: Claim, *, until_s: float | None = None):
         self.claim = claim
         self.interval = settings.UJIWEB_RUN_LEASE_SECONDS / 3.0
+        # Past the hard time limit a stuck run must not keep its lease: let it expire.
+        self.deadline = time.monotonic() + until_s if until_s is not None else None
         self._stop = threading.Event()
         self._lost = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="run-lease", daemon=True)
@@ -69,6 +75,9 @@ class Lease:
     def _loop(self) -> None:
         try:
             while not self._stop.wait(self.interval):
+                if self.deadline is not None and time.monotonic() > self.deadline:
+                    log.error("run %s passed its hard time limit", self.claim.run_id)
+                    return
                 try:
                     if not worker.renew_lease(self.claim):
                         self._lost.set()
@@ -106,7 +115,14 @@ def execute(claim: Claim) -> None:
     if run.started_at and run.created_at:
         timings["queued_s"] = (run.started_at - run.created_at).total_seconds()
 
-    with files.staging_dir() as tmp, Lease(claim) as lease:
+    lab = run.session.subject.lab
+    attempt_folder = f"runs/{run.public_id}/a{claim.attempt}"
+    until = limits.limits_of(run).hard_s
+    with (
+        files.staging_dir() as tmp,
+        Lease(claim, until_s=until) as lease,
+        _Cleanup(claim, lab, attempt_folder),
+    ):
         progress = _Progress(claim, lease)
         captures = _read_inputs(run, tmp / "in", progress)
         timings["read_s"] = time.perf_counter() - started
@@ -114,8 +130,7 @@ def execute(claim: Claim) -> None:
         result, written = _compute(run, captures, tmp / "out", progress, timings)
 
         t = time.perf_counter()
-        store = _Store(lab=run.session.subject.lab, written=written)
-        attempt_folder = f"runs/{run.public_id}/a{claim.attempt}"
+        store = _Store(lab=lab, written=written)
         outputs: list[TrialOutput] = []
         for i, (task, trial) in enumerate(zip(result.tasks, task_trials, strict=True)):
             lease.check()
@@ -138,7 +153,7 @@ def execute(claim: Claim) -> None:
             quality=result.report["quality"],  # type: ignore[arg-type]
         ):
             raise ClaimLost(f"run {claim.run_id}: claim lost before the results were recorded")
-    _remove_dead_attempts(run.session.subject.lab, run, claim.attempt)
+    _remove_dead_attempts(lab, run, claim.attempt)
 
 
 def _read_inputs(run: ProcessingRun, directory: Path, progress: _Progress) -> list[Capture]:
@@ -258,6 +273,43 @@ def _trial_output(
             table.names, table.frames, table.values, table.filled, trial.event_frame
         ),
     )
+
+
+class _Cleanup:
+    """Removes the files an attempt stored when it ends by an exception, whichever.
+
+    Unless the results were recorded after all: a connection that drops during the COMMIT
+    raises although the server may have committed. When the database cannot say, the files
+    stay (a later attempt's success or the run's failure removes them).
+    """
+
+    def __init__(self, claim: Claim, lab: Lab, attempt_folder: str):
+        self.claim = claim
+        self.prefix = f"labs/{lab.public_id}/{attempt_folder}"
+
+    def __enter__(self) -> _Cleanup:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            return
+        try:
+            if not worker.recorded_success(self.claim):
+                files.delete_stored([], [self.prefix])
+        except Exception:  # database or storage unreachable: see the class docstring
+            log.warning("could not remove the files under %s", self.prefix, exc_info=True)
+
+
+def remove_run_files(run_id: int) -> None:
+    """Every file any attempt of a run stored (the run was given up: no row refers to them)."""
+    run = ProcessingRun.objects.select_related("session__subject__lab").filter(pk=run_id).first()
+    if run is None:
+        return
+    prefix = f"labs/{run.session.subject.lab.public_id}/runs/{run.public_id}"
+    try:
+        files.delete_stored([], [prefix])
+    except Exception:
+        log.warning("could not remove the files under %s", prefix, exc_info=True)
 
 
 def _remove_dead_attempts(lab, run: ProcessingRun, attempt: int) -> None:

@@ -19,7 +19,7 @@ from django.utils import timezone
 
 from kinematics.options import ProcessOptions
 from ujiweb.labs.models import Lab
-from ujiweb.processing import formats
+from ujiweb.processing import formats, limits
 from ujiweb.processing.models import ACTIVE_STATUSES, AngleSummary, ProcessingRun, RunStatus
 from ujiweb.processing.selectors import outdated_sessions
 from ujiweb.processing.tasks import process_run
@@ -110,9 +110,24 @@ def queue_outdated(
     return runs
 
 
-def enqueue(run_id: int) -> None:
-    """Send the task of a run (after the run's row is committed)."""
-    process_run.apply_async(args=[run_id], queue=settings.UJIWEB_PROCESSING_QUEUE)
+def enqueue(run_id: int, *, record: bool = True) -> None:
+    """Send the task of a run (after the run's row is committed), with its time limits.
+
+    With ``record``, ``published_at`` says the broker has the message; a publish that fails
+    leaves it empty, and the sweep (:mod:`ujiweb.processing.sweep`) sends the task again.
+    """
+    run = ProcessingRun.objects.filter(pk=run_id).first()
+    if run is None:
+        return  # deleted before its task went out
+    limit = limits.limits_of(run)
+    process_run.apply_async(
+        args=[run_id],
+        queue=settings.UJIWEB_PROCESSING_QUEUE,
+        soft_time_limit=limit.soft_s,
+        time_limit=limit.hard_s,
+    )
+    if record:
+        ProcessingRun.objects.filter(pk=run_id).update(published_at=timezone.now())
 
 
 def requeue_stale(*, queued_for: dt.timedelta) -> list[ProcessingRun]:

@@ -4,10 +4,18 @@ Run life cycle and who may write what
 -------------------------------------
 ``queued`` -> ``running`` -> ``succeeded`` | ``failed``. A worker *claims* a run with one
 conditional UPDATE that succeeds for a queued run, or for a running run whose lease expired
-(its worker died: the broker redelivered the message). Each claim writes a fresh
-``claim_token`` and increments ``attempts``; every later write of that worker (progress,
-lease renewal, results, failure) is conditional on the token, so a worker that lost its claim
-(it was presumed dead and another took over) can never overwrite the newer attempt.
+(its worker died: the broker redelivered the message, or the sweep published it again). Each
+claim writes a fresh ``claim_token`` and increments ``attempts``; every later write of that
+worker (progress, lease renewal, results, failure) is conditional on the token, so a worker
+that lost its claim (it was presumed dead and another took over) can never overwrite the
+newer attempt.
+
+Two kinds of interruption are counted apart. Taking over an expired lease counts a *lost
+worker* (``lost_workers``: killed, out of memory, over its hard time limit); a run that loses
+``UJIWEB_RUN_MAX_ATTEMPTS`` workers is given up. A transient error (database or storage
+unreachable) is retried by the task itself, which carries the token of the attempt it
+interrupted: when that attempt could not even be released (the database was down), the retry
+resumes it, lease expired or not, without counting a lost worker.
 
 A worker renews its lease (``heartbeat_at``) every third of ``UJIWEB_RUN_LEASE_SECONDS``.
 Only the task (:mod:`ujiweb.processing.tasks`) and the runner (:mod:`ujiweb.processing.runner`)
@@ -30,11 +38,13 @@ from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, Tri
 from ujiweb.processing.version import code_version
 from ujiweb.studies.models import StoredFile
 
-ABANDONED = (
-    "Processing stopped several times without finishing: the worker processing this run was "
-    "lost each time (for example, it ran out of memory). It is not tried again; ask the "
-    "administrators."
-)
+
+def abandoned_message(lost: int) -> str:
+    return (
+        f"Processing stopped {lost} times without finishing: the worker computing this run "
+        "disappeared each time (it was killed, ran out of memory or passed its time limit). "
+        "It is not tried again; ask the administrators."
+    )
 
 
 @dataclass(frozen=True)
@@ -55,50 +65,55 @@ class Refusal:
     retry_in: float = 0.0
 
 
-def claim_run(run_id: int, *, worker: str) -> Claim | Refusal:
+def claim_run(run_id: int, *, worker: str, resume: uuid.UUID | None = None) -> Claim | Refusal:
     """Take ``run_id`` for this worker, or say why not.
 
     One conditional UPDATE: of two workers that got the same message only one matches
-    ``status = 'queued'``; a running run matches only when its lease expired.
+    ``status = 'queued'``; a running run matches only when its lease expired, or when its
+    token is ``resume`` (the retry of an attempt that a transient error interrupted).
     """
     now = timezone.now()
     token = uuid.uuid4()
     expired = now - dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS)
     lease_expired = Q(heartbeat_at__lt=expired) | Q(heartbeat_at__isnull=True)
+    ours = Q(claim_token=resume) if resume is not None else Q(pk__in=[])
+    running = Q(status=RunStatus.RUNNING)
     # A run whose worker died this many times (say, out of memory on a huge file) would
     # kill every worker it is redelivered to: end it instead of claiming it again.
-    abandoned = ProcessingRun.objects.filter(
-        lease_expired,
-        pk=run_id,
-        status=RunStatus.RUNNING,
-        attempts__gte=settings.UJIWEB_RUN_MAX_ATTEMPTS,
-    ).update(
-        status=RunStatus.FAILED,
-        error=ABANDONED,
-        stage="Failed",
-        finished_at=now,
-        claim_token=None,
+    abandoned = (
+        ProcessingRun.objects.filter(running & lease_expired & ~ours, pk=run_id)
+        .filter(lost_workers__gte=settings.UJIWEB_RUN_MAX_ATTEMPTS - 1)
+        .update(
+            status=RunStatus.FAILED,
+            error=abandoned_message(settings.UJIWEB_RUN_MAX_ATTEMPTS),
+            stage="Failed",
+            finished_at=now,
+            claim_token=None,
+            lost_workers=F("lost_workers") + 1,
+        )
     )
     if abandoned:
         return Refusal("abandoned")
-    claimed = (
-        ProcessingRun.objects.filter(pk=run_id)
-        .filter(Q(status=RunStatus.QUEUED) | (Q(status=RunStatus.RUNNING) & lease_expired))
-        .update(
-            status=RunStatus.RUNNING,
-            claim_token=token,
-            attempts=F("attempts") + 1,
-            worker=worker[:200],
-            # The code that computes the run is the worker's, wherever it runs.
-            code_version=code_version(),
-            heartbeat_at=now,
-            started_at=now,
-            finished_at=None,
-            progress=0.0,
-            stage="Starting",
-            error="",
-            error_detail="",
-        )
+    fields = dict(
+        status=RunStatus.RUNNING,
+        claim_token=token,
+        attempts=F("attempts") + 1,
+        worker=worker[:200],
+        # The code that computes the run is the worker's, wherever it runs.
+        code_version=code_version(),
+        heartbeat_at=now,
+        started_at=now,
+        finished_at=None,
+        progress=0.0,
+        stage="Starting",
+        error="",
+        error_detail="",
+    )
+    this_run = ProcessingRun.objects.filter(pk=run_id)
+    claimed = this_run.filter(Q(status=RunStatus.QUEUED) | (running & ours)).update(
+        **fields
+    ) or this_run.filter(running & lease_expired).update(
+        lost_workers=F("lost_workers") + 1, **fields
     )
     if claimed:
         attempt = ProcessingRun.objects.values_list("attempts", flat=True).get(
@@ -110,6 +125,8 @@ def claim_run(run_id: int, *, worker: str) -> Claim | Refusal:
         return Refusal("gone")
     if row["status"] in (RunStatus.SUCCEEDED, RunStatus.FAILED):
         return Refusal("done")
+    if row["status"] == RunStatus.QUEUED:  # released for a retry meanwhile: try again soon
+        return Refusal("busy", retry_in=1.0)
     lease_end = row["heartbeat_at"] + dt.timedelta(seconds=settings.UJIWEB_RUN_LEASE_SECONDS)
     return Refusal("busy", retry_in=max(1.0, (lease_end - now).total_seconds() + 1.0))
 
@@ -118,6 +135,13 @@ def _held(claim: Claim):
     return ProcessingRun.objects.filter(
         pk=claim.run_id, claim_token=claim.token, status=RunStatus.RUNNING
     )
+
+
+def recorded_success(claim: Claim) -> bool:
+    """Whether this claim recorded the run's results."""
+    return ProcessingRun.objects.filter(
+        pk=claim.run_id, claim_token=claim.token, status=RunStatus.SUCCEEDED
+    ).exists()
 
 
 def renew_lease(claim: Claim) -> bool:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import mimetypes
+import os
 import re
 import shutil
 import tempfile
@@ -65,7 +66,9 @@ def stage(upload: File, directory: Path, *, prefix: str) -> StagedFile:
 
 @contextmanager
 def staging_dir() -> Iterator[Path]:
-    path = Path(tempfile.mkdtemp(prefix="ujiweb-"))
+    """A temporary folder removed on exit; named after this process, so that the folder of a
+    killed process can be told apart and removed (``ujiweb.processing.scratch``)."""
+    path = Path(tempfile.mkdtemp(prefix=f"ujiweb-{os.getpid()}-"))
     try:
         yield path
     finally:

@@ -1,0 +1,54 @@
+"""Temporary folders of killed processes are found and removed; live ones are left alone."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from ujiweb.processing import scratch
+
+
+@pytest.fixture
+def dead_pid() -> int:
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_folders_of_dead_processes_go_and_the_others_stay(tmp_path, dead_pid):
+    dead = tmp_path / f"ujiweb-{dead_pid}-abc123"
+    (dead / "in").mkdir(parents=True)
+    (dead / "in" / "00__ref1.csv").write_text("x" * 1000)
+    live = tmp_path / f"ujiweb-{os.getpid()}-def456"
+    live.mkdir()
+    foreign = tmp_path / "pymp-unrelated"
+    foreign.mkdir()
+
+    assert scratch.remove_orphans(tmp_path) == [dead.name]
+
+    assert not dead.exists() and live.exists() and foreign.exists()
+
+
+def test_a_worker_folder_holds_the_temporary_files_of_the_worker_and_goes_on_shutdown(
+    tmp_path, monkeypatch, dead_pid
+):
+    monkeypatch.setattr(scratch, "_system_tmp", tmp_path)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    killed_worker = tmp_path / f"ujiweb-{dead_pid}-worker-xyz"
+    (killed_worker / "pymp-left-by-billiard").mkdir(parents=True)
+
+    folder = scratch.enter_worker_folder()
+    try:
+        assert not killed_worker.exists()  # removed when this worker started
+        assert folder.parent == tmp_path and folder.name.startswith(f"ujiweb-{os.getpid()}-")
+        assert Path(tempfile.mkdtemp(prefix="pymp-")).parent == folder
+        assert os.environ["TMPDIR"] == str(folder)
+    finally:
+        scratch.leave_worker_folder()
+    assert not folder.exists() and list(tmp_path.iterdir()) == []
