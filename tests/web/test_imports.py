@@ -86,13 +86,15 @@ def layer_of(module: str) -> str:
     leaf = parts[-1]
     if leaf == "models" or "migrations" in parts:
         return "models"
-    if module in ("ujiweb.problems", "ujiweb.processing.version"):
-        return "models"  # plain data every layer may use
+    if module in ("ujiweb.problems", "ujiweb.processing.version", "ujiweb.processing.scratch"):
+        return "models"  # plain data (or, scratch, the standard library only) every layer uses
     if app_of(module) == "access":
         return "policy"
-    if leaf in ("selectors", "files", "formats", "bundle"):
+    if leaf in ("selectors", "files", "formats", "bundle", "limits"):
         return "reads"
-    if leaf in ("services", "deletion", "worker", "runner", "tasks") or ("services" in parts[:-1]):
+    if leaf in ("services", "deletion", "worker", "runner", "tasks", "sweep") or (
+        "services" in parts[:-1]
+    ):
         return "writes"
     return "interfaces"  # views, urls, forms, the API, admin, commands, settings
 
