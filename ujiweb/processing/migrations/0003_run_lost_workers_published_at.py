@@ -5,7 +5,7 @@ from django.db import migrations, models
 
 class Migration(migrations.Migration):
     dependencies = [
-        ("processing", "0001_initial"),
+        ("processing", "0002_summary_spread"),
     ]
 
     operations = [
