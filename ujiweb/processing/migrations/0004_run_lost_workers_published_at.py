@@ -5,7 +5,7 @@ from django.db import migrations, models
 
 class Migration(migrations.Migration):
     dependencies = [
-        ("processing", "0002_summary_spread"),
+        ("processing", "0003_verdicts"),
     ]
 
     operations = [
