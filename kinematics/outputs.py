@@ -25,6 +25,7 @@ from kinematics.io.osim import session_model, write_osim
 from kinematics.io.osim_ik import FOLDER, IKSetup, write_ik_setup
 from kinematics.io.trc import write_trc
 from kinematics.osim_place import PLACEMENT_COORDINATES, placement
+from kinematics.precision import ANGLE_DECIMALS, round_values
 
 if TYPE_CHECKING:
     from kinematics.results import SessionResult
@@ -56,8 +57,11 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
         mot, csv, trc = (out / f"{task.name}{end}" for end in (".mot", "_angles.csv", ".trc"))
         n = len(table.frames)
         angles = table.values[:, idx]
+        # The model is placed with the angles as the .mot prints them, so that a run gives the
+        # same placement whether its angles were rounded before writing (a stored run) or not.
+        printed = round_values(angles)
         placed = placement(
-            model, dict(zip(table.mot_columns, np.radians(angles.T), strict=True)), measured
+            model, dict(zip(table.mot_columns, np.radians(printed.T), strict=True)), measured
         )
         # Angles in degrees (as every .mot coordinate), translations in metres to the micron.
         place = np.column_stack(
@@ -82,7 +86,8 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
                     columns,
                     np.column_stack([place, angles]),
                     name=task.name,
-                    decimals=[6] * len(PLACEMENT_COORDINATES) + [4] * len(table.mot_columns),
+                    decimals=[6] * len(PLACEMENT_COORDINATES)
+                    + [ANGLE_DECIMALS] * len(table.mot_columns),
                 ),
             ),
             (2 * table.values.size, partial(write_angles_csv, csv, table)),

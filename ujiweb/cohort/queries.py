@@ -9,10 +9,13 @@ so the database computes them and a stream never builds model objects.
 
 from __future__ import annotations
 
+import uuid
+
 from django.db import models
 from django.db.models.fields.json import KeyTextTransform, KeyTransform
 from django.db.models.functions import Cast, Coalesce, ExtractYear
 
+from kinematics import angles
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.cohort import columns as cols
@@ -74,9 +77,9 @@ def trial_expressions(prefix: str = "") -> dict[str, models.Expression]:
         ),
         "lowpass_hz": Cast(key("lowpass_hz", "run__parameters"), models.FloatField()),
         "max_gap": Cast(key("max_gap", "run__parameters"), models.IntegerField()),
-        # Quality verdicts do not exist yet: the column is there, empty, so that files keep
-        # their layout when they come.
-        "quality": _text(""),
+        # The worker's verdict on the trial (pass, warn, fail; docs/quality.md); empty for
+        # results computed before verdicts existed.
+        "quality": f("verdict"),
     }
     assert list(expressions) == cols.names(cols.TRIAL)
     return expressions
@@ -163,13 +166,14 @@ def _narrow(qs: models.QuerySet[TrialResult], f: Filters) -> models.QuerySet[Tri
             q |= models.Q(_lowpass__isnull=True) if hz is None else models.Q(_lowpass=hz)
         qs = qs.filter(q)
     if f.quality:
-        qs = qs.none()  # no trial has a verdict yet
+        qs = qs.filter(verdict__in=f.quality)
+    else:
+        # A trial the checks failed stays out of a cohort unless it is asked for by name.
+        qs = qs.exclude(verdict="fail")
     return qs
 
 
 def _is_uuid(text: str) -> bool:
-    import uuid
-
     try:
         uuid.UUID(text)
     except ValueError:
@@ -191,8 +195,6 @@ def _order(prefix: str) -> list[str]:
 def curve_angles(f: Filters) -> tuple[str, ...]:
     """The angles a curves request asks for: ``angle=``, else those of ``group=``, else all,
     in the dictionary's order when chosen by group."""
-    from kinematics import angles
-
     if f.angle:
         return tuple(a for a in f.angle if not f.group or angles.BY_NAME[a].group in f.group)
     return tuple(a.name for a in angles.ALL_ANGLES if not f.group or a.group in f.group)

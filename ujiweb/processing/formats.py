@@ -42,6 +42,7 @@ import numpy as np
 
 from kinematics import angles as dictionary
 from kinematics.pipeline import SessionResult, TaskResult
+from kinematics.precision import ANGLE_DECIMALS, round_values
 
 FORMAT_VERSION = 2
 #: Versions this code reads: 1 stored the values as float32 (read back as float64).
@@ -268,27 +269,7 @@ def values_at_frame(table: AngleData, frame: int | None) -> Mapping[str, float |
 #
 # Results computed before this rule (archive format 1, float32) keep their numbers.
 
-DECIMALS = 4  # angle samples are stored with this many decimals
-
-
-def round_values(values: np.ndarray) -> np.ndarray:
-    """``values`` (any shape) rounded to :data:`DECIMALS` decimals as the writers print them:
-    each result is the float64 nearest to ``f"{x:.4f}"``, so printing it with 4 decimals
-    gives the same text as printing ``x``.
-
-    ``np.round`` alone rounds the float product ``x * 10**4``, which can land on the other
-    side of a half than the exact decimal rounding of ``x``; the few cells within a hair of
-    a half are rounded from their exact value instead.
-    """
-    v = np.asarray(values, dtype=np.float64)
-    scale = 10.0**DECIMALS
-    scaled = v * scale
-    out = np.rint(scaled) / scale
-    with np.errstate(invalid="ignore"):
-        near_half = np.abs(np.abs(scaled - np.trunc(scaled)) - 0.5) < 1e-6
-    where = np.nonzero(near_half)  # (the array may be in any memory order)
-    out[where] = [float(f"{x:.{DECIMALS}f}") for x in v[where]]
-    return out
+DECIMALS = ANGLE_DECIMALS  # angle samples are stored with this many decimals
 
 
 def rounded(result: SessionResult) -> SessionResult:

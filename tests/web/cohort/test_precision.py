@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from kinematics import precision
 from tests.web.cohort.conftest import stored_series
-from ujiweb.processing import formats as precision
 
 pytestmark = pytest.mark.django_db
 
@@ -31,7 +31,8 @@ def test_bundle_csv_api_csv_api_json_and_summaries_agree(cohort):
         ]
         if r["trial_id"] == str(trial.public_id)
     }
-    names = [c for c in bundle.columns if c not in ("frame", "time") and not c.endswith("_filled")]
+    skip = ("frame", "time", "quality_flag")
+    names = [c for c in bundle.columns if c not in skip and not c.endswith("_filled")]
     assert names
     for name in names:
         stored = stored_series(result, name)

@@ -27,7 +27,7 @@ def test_one_row_per_trial_result_and_angle_with_every_column(cohort):
     assert rows["count"] == n_results * angles_per_result and angles_per_result == 61
     first = rows["results"][0]
     assert list(first) == cols.names(cols.TRIAL + cols.SUMMARY)
-    assert first["units"] == "deg" and first["quality"] == ""
+    assert first["units"] == "deg" and first["quality"] in ("pass", "warn")
     assert first["side"] == "right" and first["cmc34"] in ("measured", "interpolate")
     assert first["rom"] == pytest.approx(first["maximum"] - first["minimum"], abs=1e-12)
     assert {r["lab"] for r in rows["results"]} == {"Lab A", "Lab B"}
@@ -149,3 +149,21 @@ def test_the_dictionary_describes_every_column(cohort):
     assert [c["name"] for c in d["trial"] + d["summaries"]] == cols.names(cols.TRIAL + cols.SUMMARY)
     assert all(c["meaning"] and c["type"] for c in d["summaries"])
     assert "weigh equally" in d["aggregate_weighting"]
+
+
+def test_trials_the_checks_failed_stay_out_unless_asked_for(cohort):
+    api = cohort["api"]["alice"]
+    failed = TrialResult.objects.filter(trial__label="Pinch").order_by("pk").first()
+    failed.verdict = "fail"
+    failed.save(update_fields=["verdict"])
+
+    def trial_ids(**query):
+        rows = api.get("/api/v1/summaries/", {"angle": "mcp2_flexion", **query}).json()
+        return {(r["trial_id"], r["quality"]) for r in rows["results"]}
+
+    everyone = {str(r.trial.public_id) for r in TrialResult.objects.all()}
+    shown = trial_ids()
+    assert {t for t, _ in shown} == everyone - {str(failed.trial.public_id)}
+    assert {q for _, q in shown} <= {"pass", "warn"}
+    assert trial_ids(quality="fail") == {(str(failed.trial.public_id), "fail")}
+    assert {t for t, _ in trial_ids(quality="pass,warn,fail")} == everyone
