@@ -99,7 +99,9 @@ TRIAL: tuple[Column, ...] = (
     _c(
         "quality",
         "string",
-        "The trial's quality verdict (pass, warn, fail); empty until a verdict exists.",
+        "The trial's quality verdict (pass, warn, fail; docs/quality.md); empty for results "
+        "computed before verdicts existed. Trials that failed are left out unless the "
+        "quality filter names fail.",
     ),
 )
 

@@ -81,7 +81,11 @@ PARAMETERS: list[OpenApiParameter] = [
     OpenApiParameter(
         "lowpass_hz", str, description=f"Low-pass cut-offs (Hz); none: no filter. {_LIST}"
     ),
-    OpenApiParameter("quality", str, description=f"{', '.join(QUALITIES)}. {_LIST}"),
+    OpenApiParameter(
+        "quality",
+        str,
+        description=f"{', '.join(QUALITIES)}; left out: every trial but those that failed. {_LIST}",
+    ),
     OpenApiParameter(
         "run",
         str,
