@@ -323,3 +323,30 @@ def test_downloads_by_other_labs_readers_are_in_the_owning_labs_log(world):
         AuditAction.BUNDLE_DOWNLOADED,
     }
     assert {e.lab.name for e in events} == {"Lab A"}
+
+
+def test_only_the_owning_labs_members_learn_which_labs_a_session_is_shared_with(world, make_lab):
+    lab_e = make_lab("Lab E")
+    sharing.set_visibility(
+        user=world["users"]["manager"],
+        session=world["session_obj"],
+        visibility=Visibility.LABS,
+        shared_with=[world["lab_b"], lab_e],
+    )
+    session_page = next(t for t in TRIES if t.name == "session page")
+    api_session = next(t for t in TRIES if t.name == "API session")
+    wrong, readers = [], set()
+    for persona in SIGNED_IN:
+        page_answer = send(world, persona, session_page)
+        if page_answer.status_code == 404:
+            continue
+        readers.add(persona)
+        told = {
+            "page": "Lab E" in page_answer.content.decode(),
+            "API": send(world, persona, api_session).json()["sharing"]["shared_with"] is not None,
+        }
+        for channel, was_told in told.items():
+            if was_told != (persona in OWNERS):
+                wrong.append(f"{persona} / {channel}: told the labs: {was_told}")
+    assert readers == {*OWNERS, "shared_lab"}
+    assert not wrong, "\n".join(wrong)

@@ -185,6 +185,13 @@ def actions_of(role: str | None) -> list[str]:
     return [a.value for a in Action if role in ROLES_ALLOWED[a]]
 
 
+def sees_share_list(role: str | None) -> bool:
+    """Whether a reader whose role in a session's owning lab is ``role`` learns which other
+    labs the session is shared with: members only. Which labs the owner chose is the owner's
+    business; a reader from another lab knows only that the session reached them."""
+    return role is not None
+
+
 def may_create_lab(user) -> bool:
     """Labs are created by administrators (staff); their managers run them from there on."""
     return _signed_in(user) and user.is_staff

@@ -17,6 +17,7 @@ from kinematics.options import OPTIONS
 from ujiweb.access import policy
 from ujiweb.labs.models import Lab
 from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, Verdict
+from ujiweb.sharing import selectors as sharing
 from ujiweb.studies.models import FEIX_GRASPS, Session, StoredFile, Subject, Trial
 
 
@@ -220,11 +221,12 @@ class SessionSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(Sharing)
     def get_sharing(self, obj: Session) -> dict:
-        member = obj.subject.lab_id in self.context.get("roles", {})
+        shown = sharing.shared_with_shown(
+            obj, self.context.get("roles", {}).get(obj.subject.lab_id)
+        )
         return {
             "visibility": obj.visibility,
-            # Which other labs the owner chose is the owner's business.
-            "shared_with": Ref(obj.shared_with.all(), many=True).data if member else None,
+            "shared_with": None if shown is None else Ref(shown, many=True).data,
             "consortium": Ref(obj.consortium).data if obj.consortium_id else None,
             "embargo_until": obj.embargo_until,
             "release_to": obj.release_to or None,

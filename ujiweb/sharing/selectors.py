@@ -24,12 +24,22 @@ def share_targets(user, session) -> tuple[models.QuerySet[Lab], models.QuerySet[
     )
 
 
-def describe(session) -> str:
-    """The session's sharing in one sentence, e.g. "Private to Hand Lab; public from
-    2027-01-01"."""
+def shared_with_shown(session, role: str | None) -> list[Lab] | None:
+    """The labs ``session`` is shared with, by name, as shown to a reader whose role in its
+    owning lab is ``role``; None for readers who may not learn them (policy.sees_share_list).
+    The pages and the API both ask here."""
+    if not policy.sees_share_list(role):
+        return None
+    return sorted(session.shared_with.all(), key=lambda x: x.name)
+
+
+def describe(session, role: str | None) -> str:
+    """The session's sharing in one sentence, as a reader whose role in its owning lab is
+    ``role`` may read it, e.g. "Private to Hand Lab; public from 2027-01-01"."""
     lab = session.subject.lab
     if session.visibility == Visibility.LABS:
-        names = ", ".join(sorted(x.name for x in session.shared_with.all()))
+        shown = shared_with_shown(session, role)
+        names = "chosen labs" if shown is None else ", ".join(x.name for x in shown)
         text = f"Shared by {lab.name} with {names}"
     elif session.visibility == Visibility.CONSORTIUM:
         text = f"Shared by {lab.name} with the consortium {session.consortium}"

@@ -161,6 +161,7 @@ def session_page(user, session: Session) -> SessionPage:
     if shown is not None:
         results = {r.trial_id: r for r in processing.results_of_run(user, shown)}
     trials = [TrialRow(t, results.get(t.pk)) for t in studies.trials_of_session(user, session)]
+    role = labs.role_in(user, session.subject.lab)
     return SessionPage(
         session=session,
         trials=trials,
@@ -169,8 +170,8 @@ def session_page(user, session: Session) -> SessionPage:
         report=processing.run_report(user, shown) if shown is not None else None,
         can_contribute=session.subject.lab in labs.labs_allowing(user, Action.CONTRIBUTE),
         earlier_runs=runs[1:],
-        role=labs.role_in(user, session.subject.lab),
-        sharing=sharing.describe(session),
+        role=role,
+        sharing=sharing.describe(session, role),
     )
 
 

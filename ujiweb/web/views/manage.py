@@ -10,6 +10,7 @@ from django.urls import reverse
 from django.views.decorators.http import require_http_methods
 
 from ujiweb.access.policy import Action
+from ujiweb.labs.models import Role
 from ujiweb.problems import Refused
 from ujiweb.processing.services import RunInProgress
 from ujiweb.sharing import selectors as sharing_selectors
@@ -54,13 +55,17 @@ def session_sharing(request, session_id):
                 for problem in rejected.problems:
                     form.add_error(problem.field, problem.message)
             else:
-                messages.success(request, f"{sharing_selectors.describe(session)}.")
+                messages.success(request, f"{sharing_selectors.describe(session, Role.MANAGER)}.")
                 return redirect("web:session", session_id=session.public_id)
         status = 422
     return render(
         request,
         "web/session_sharing.html",
-        {"session": session, "form": form, "sharing": sharing_selectors.describe(session)},
+        {
+            "session": session,
+            "form": form,
+            "sharing": sharing_selectors.describe(session, Role.MANAGER),
+        },
         status=status,
     )
 
