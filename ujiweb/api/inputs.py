@@ -14,6 +14,7 @@ from django.conf import settings
 from rest_framework import serializers
 
 from kinematics.options import OPTIONS, Option, ProcessOptions
+from ujiweb.api import parsers
 from ujiweb.studies.models import Handedness, Release, Sex, Visibility
 from ujiweb.studies.services import SubjectSpec, TrialUpload
 
@@ -160,7 +161,7 @@ class SessionUpload(OptionFields):
         max_length=settings.DATA_UPLOAD_MAX_NUMBER_FILES - 2,
         help_text="The task files, in order (repeat the field once per file).",
     )
-    trials = serializers.JSONField(
+    trials = parsers.JSONField(
         required=False,
         binary=True,
         help_text='JSON list, one object per task file in order: {"label", "grasp_type", '

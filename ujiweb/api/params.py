@@ -38,9 +38,16 @@ class Params:
 
     def _raw(self, name: str) -> str | None:
         value = self.query.get(name)
+        if value is not None:
+            self._printable(name, value)
         if value is None or value.strip() == "":
             return None
         return value.strip()
+
+    def _printable(self, name: str, value: str) -> None:
+        # PostgreSQL text holds no NUL: a filter on one would fail in the database.
+        if "\x00" in value:
+            raise self._bad(name, "text without NUL characters (%00)", value)
 
     def _bad(self, name: str, expected: str, got: str):
         return ValidationError({name: [f"expected {expected}; got {got[:80]!r}"]})
@@ -101,6 +108,8 @@ class Params:
 
     def words(self, name: str, max_items: int = 200) -> list[str] | None:
         """A comma-separated list (the parameter may also repeat), in order, without repeats."""
+        for raw in self.query.getlist(name):
+            self._printable(name, raw)
         values = [v for raw in self.query.getlist(name) for v in raw.split(",")]
         out = list(dict.fromkeys(v.strip() for v in values if v.strip()))
         if not out:

@@ -39,5 +39,6 @@ urlpatterns = [
     path("schema/", SpectacularAPIView.as_view(), name="schema"),
     path("docs/", SpectacularSwaggerView.as_view(url_name="api:schema"), name="docs"),
     path("redoc/", SpectacularRedocView.as_view(url_name="api:schema"), name="redoc"),
-    re_path(r"^(?P<path>.*)$", not_found),
+    # An empty pattern matches every address left, newlines included ('.' does not match one).
+    re_path(r"", not_found),
 ]

@@ -28,6 +28,7 @@ uploading, reprocessing, sharing and deleting stay with the owning lab's roles.
 from __future__ import annotations
 
 import uuid
+from pathlib import PurePath
 
 from django.conf import settings
 from django.db import models
@@ -352,3 +353,9 @@ class Trial(models.Model):
 
     def __str__(self) -> str:
         return self.label
+
+    @classmethod
+    def label_for_file(cls, name: str) -> str:
+        """The label of a trial sent without one: its file's name without the extension, cut
+        to the column's length (file names may be longer)."""
+        return PurePath(name).stem[: cls._meta.get_field("label").max_length]

@@ -73,6 +73,8 @@ def test_an_unexpected_error_is_a_plain_json_500_without_traceback(api, monkeypa
         {"hand_length_mm": "inf"},
         {"date": "2026-13-01"},
         {"tasks": "not a file"},
+        {"trials": "[" * 100_000 + "]" * 100_000},
+        {"trials": '[{"label": "\\ud800"}]'},
     ],
 )
 def test_malformed_upload_fields_are_400_naming_the_field(api, lab, sim_files, fields):
@@ -89,3 +91,75 @@ def test_malformed_upload_fields_are_400_naming_the_field(api, lab, sim_files, f
     response = api.post("/api/v1/sessions/", body, format="multipart")
     assert response.status_code == 400, response.content
     assert response.json()["problems"][0]["field"].split(".")[0] in fields
+
+
+@pytest.mark.parametrize(
+    "query",
+    [
+        "sessions/?subject_code=%00",
+        "sessions/?protocol=a%00b",
+        "subjects/?code=%00",
+        "trials/?label=%00",
+        "summaries/aggregate/?group_by=trial_id%00&statistic=mean",
+    ],
+)
+def test_a_nul_byte_in_a_filter_is_a_400_naming_the_filter(api, query):
+    response = api.get(f"/api/v1/{query}")
+    assert response.status_code == 400, response.content
+    name = query.split("?")[1].split("=")[0]
+    assert response.json()["problems"][0]["field"] == name
+
+
+def test_deeply_nested_json_in_a_body_is_a_400(api, processed):
+    response = api.patch(
+        f"/api/v1/sessions/{processed.public_id}/",
+        data="[" * 100_000 + "]" * 100_000,
+        content_type="application/json",
+    )
+    assert response.status_code == 400, response.content
+    assert "nested" in response.json()["detail"]
+
+
+@pytest.mark.parametrize(
+    ("endpoint", "body", "field"),
+    [
+        ("", '{"notes": "\\ud800"}', "notes"),
+        ("reprocess/", '{"side": "\\udfff"}', "side"),
+    ],
+)
+def test_a_lone_surrogate_in_a_field_is_a_json_400_naming_it(api, processed, endpoint, body, field):
+    method = api.patch if not endpoint else api.post
+    response = method(
+        f"/api/v1/sessions/{processed.public_id}/{endpoint}",
+        data=body,
+        content_type="application/json",
+    )
+    assert response.status_code == 400, response.content
+    assert response.json()["problems"][0]["field"] == field
+
+
+def test_a_task_file_name_longer_than_a_label_gives_a_label_cut_to_its_length(api, lab, sim_files):
+    ref1, ref2, task = sim_files.uploads(task_name="t" * 240 + ".csv")
+    body = {
+        "lab": str(lab.public_id),
+        "subject_code": "E01",
+        "date": "2026-05-04",
+        "ref1": ref1,
+        "ref2": ref2,
+        "tasks": [task],
+    }
+    response = api.post("/api/v1/sessions/", body, format="multipart")
+    assert response.status_code == 201, response.content
+    trial = api.get(f"/api/v1/trials/?session={response.json()['id']}").json()["results"][0]
+    assert trial["label"] == "t" * 200
+
+
+@pytest.mark.parametrize(
+    "url",
+    ["/api/v1/files/%0A/", "/api/v1/files/%0A", "/api/v1/%0A", "/api/%0Ax/", "/api/v1/labs/a%0Ab/"],
+)
+def test_an_api_address_holding_a_newline_is_the_apis_json_404(api, url):
+    response = api.get(url)
+    assert response.status_code == 404
+    assert response["Content-Type"] == "application/json"
+    assert response.json()["detail"]

@@ -7,8 +7,6 @@ running. Earlier runs keep their results and their record of the files they used
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from django.core.files import File
 from django.db import transaction
 
@@ -128,7 +126,7 @@ def add_trial(
                     session=session,
                     position=position,
                     file=stored,
-                    label=upload.label.strip() or Path(stored.original_name).stem,
+                    label=upload.label.strip() or Trial.label_for_file(stored.original_name),
                     grasp_type=upload.grasp_type,
                     object_name=upload.object_name.strip(),
                     repetition=upload.repetition,

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import datetime as dt
 from collections.abc import Sequence
-from pathlib import Path
 
 from django.core.files import File
 from django.db import IntegrityError, transaction
@@ -130,7 +129,10 @@ def submit_session(
                         session=session,
                         position=i,
                         file=stored[f"trials.{i}"],
-                        label=(t.label.strip() or Path(stored[f"trials.{i}"].original_name).stem),
+                        label=(
+                            t.label.strip()
+                            or Trial.label_for_file(stored[f"trials.{i}"].original_name)
+                        ),
                         grasp_type=t.grasp_type,
                         object_name=t.object_name.strip(),
                         repetition=t.repetition,
