@@ -16,3 +16,9 @@
     }
   }, { once: true });
 })();
+
+/* The tokens page: a new token's field selects itself when focused, ready to copy. */
+(function () {
+  const field = document.getElementById("new-token-value");
+  if (field) field.addEventListener("focus", () => field.select());
+})();

@@ -7,19 +7,34 @@ caller has read the object through a selector, so the user may read it.
 
 from __future__ import annotations
 
-from django.http import FileResponse
+from django.http import FileResponse, HttpResponse
+from django.utils.http import content_disposition_header
 
 from ujiweb.audit import services as audit
 from ujiweb.processing import bundle
 from ujiweb.processing.models import ProcessingRun
-from ujiweb.studies.models import StoredFile
+from ujiweb.studies.models import FileKind, StoredFile
+
+#: What an upload is served as: its bytes, never a page or an image the browser would render
+#: (an uploaded ``.html`` or ``.svg`` would otherwise run in the site's origin).
+UPLOAD_TYPE = "application/octet-stream"
+
+
+def attach(response: HttpResponse, filename: str) -> HttpResponse:
+    """Mark ``response`` as an attachment named ``filename``, escaped as every download is
+    (quotes, non-ASCII names: RFC 6266 with ``filename*``)."""
+    response["Content-Disposition"] = content_disposition_header(True, filename)
+    return response
 
 
 def file_download(
     user, stored: StoredFile, *, via: str, content_type: str | None = None
 ) -> FileResponse:
-    """The bytes of ``stored`` as they were stored, under its original name."""
+    """The bytes of ``stored`` as they were stored, under its original name; uploads as
+    :data:`UPLOAD_TYPE` whatever their name says."""
     audit.file_downloaded(user, stored, via=via)
+    if stored.kind == FileKind.UPLOAD:
+        content_type = UPLOAD_TYPE
     return FileResponse(
         stored.file.open("rb"),
         as_attachment=True,

@@ -18,6 +18,7 @@ from ujiweb.api.serializers import AngleTimeSeries, TrialSerializer, TrialSummar
 from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, CSVRenderer, file_response
 from ujiweb.api.views.labs import _valid
 from ujiweb.audit import services as audit
+from ujiweb.processing import downloads
 from ujiweb.processing import selectors as processing
 from ujiweb.processing.models import TrialResult
 from ujiweb.studies import selectors, services
@@ -169,8 +170,7 @@ class TrialViewSet(ApiViewSet):
         audit.angles_exported(request.user, result, names=list(columns.names), fmt=fmt, via="api")
         if fmt == "csv":
             response = text_response(request, timeseries.angles_csv(columns), "text/csv")
-            response["Content-Disposition"] = f'attachment; filename="{result.name}_angles.csv"'
-            return response
+            return downloads.attach(response, f"{result.name}_angles.csv")
         meta = {
             "result": str(result.public_id),
             "trial": str(result.trial.public_id),

@@ -11,6 +11,7 @@ from django.urls import reverse
 from django.views.decorators.http import require_GET, require_POST
 
 from ujiweb.access.policy import Action
+from ujiweb.processing import downloads
 from ujiweb.processing import selectors as processing
 from ujiweb.studies import selectors as studies
 from ujiweb.studies import services
@@ -92,8 +93,7 @@ def trial_summary_csv(request, result_id):
     result = processing.result_by_id(request.user, result_id)
     body = summary_table.csv_text(processing.summaries_of(request.user, result))
     response = HttpResponse(body, content_type="text/csv; charset=utf-8")
-    response["Content-Disposition"] = f'attachment; filename="{result.name}_summary.csv"'
-    return response
+    return downloads.attach(response, f"{result.name}_summary.csv")
 
 
 def _binary(body: bytes) -> HttpResponse:
