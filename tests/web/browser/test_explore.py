@@ -28,7 +28,7 @@ def test_a_shared_query_draws_the_plots_and_downloads_its_rows(
     query = "?sex=female&angle=mcp2_flexion&statistic=rom_robust&grouping=grasp_type"
     page.goto(base + "/explore/" + query)
     page.wait_for_function(
-        "document.getElementById('explore-counts').textContent.includes('match')"
+        "() => document.getElementById('explore-counts').textContent.includes('match')"
     )
     assert page.inner_text("#explore-counts") == "2 labs, 2 subjects, 4 trials match."
     page.wait_for_selector("#box-plot .boxlayer .trace")
@@ -50,7 +50,7 @@ def test_a_shared_query_draws_the_plots_and_downloads_its_rows(
 
     page.select_option("select[name=sex]", "male")
     page.wait_for_function(
-        "document.getElementById('explore-counts').textContent.startsWith('1 labs')"
+        "() => document.getElementById('explore-counts').textContent.startsWith('1 labs')"
     )
     assert "sex=male" in page.url  # the address holds the query to share
     assert page.errors == []
