@@ -5,6 +5,9 @@ operation gets generated requests, valid and invalid, sent with a manager's toke
 the requests name real objects (a processed session of the manager's lab and its subject,
 trial, run, file), so the operations are exercised past "404, no such object" as well.
 
+A quarter of the requests carry a hostile value (a NUL, a newline) in the
+path, a query parameter or a JSON field.
+
 Checks: no 5xx, and each response's status code, content type, headers and body match the
 schema. Not checked: that every schema-valid request is accepted (``positive_data_acceptance``)
 and every invalid one refused (``negative_data_rejection``): the services refuse valid-looking
@@ -43,6 +46,11 @@ CHECKS = [
 EXAMPLES = 30
 
 _alternate = itertools.count()
+_hostile = itertools.count()
+#: Values that once ended in a 500 or an HTML answer: a NUL (PostgreSQL refuses it) and a
+#: newline (missed by a URL pattern's "."). A lone surrogate cannot be sent through this
+#: transport (it encodes bodies as UTF-8); tests/web/api/test_errors.py sends one as JSON.
+HOSTILE_TEXT = ("\x00", "a\x00b", "\n")
 
 
 @pytest.fixture
@@ -94,6 +102,24 @@ def _with_real_ids(case, world) -> None:
                 case.body[name] = str(value)
 
 
+def _with_hostile_values(case) -> None:
+    """Every fourth request carries a hostile value in its path id, a query parameter or a
+    text field of its JSON body (one place each, so the others still reach the checks)."""
+    n = next(_hostile)
+    if n % 4:
+        return
+    text = HOSTILE_TEXT[(n // 4) % len(HOSTILE_TEXT)]
+    if case.path_parameters and "id" in case.path_parameters:
+        case.path_parameters["id"] = text
+    elif case.query:
+        name = sorted(case.query)[0]
+        case.query[name] = text
+    elif isinstance(case.body, dict):
+        strings = sorted(k for k, v in case.body.items() if isinstance(v, str))
+        if strings:
+            case.body[strings[0]] = "\x00"
+
+
 @schema.parametrize()
 @settings(
     max_examples=EXAMPLES,
@@ -108,4 +134,5 @@ def _with_real_ids(case, world) -> None:
 )
 def test_the_api_answers_every_generated_request_as_its_schema_says(case, world):
     _with_real_ids(case, world)
+    _with_hostile_values(case)
     case.call_and_validate(headers=world["headers"], checks=CHECKS)

@@ -101,6 +101,10 @@ def _bad(name: str, expected: str, got: str) -> ValidationError:
 
 
 def _words(query, name: str) -> list[str]:
+    for raw in query.getlist(name):
+        # PostgreSQL text holds no NUL: a filter on one would fail in the database.
+        if "\x00" in raw:
+            raise _bad(name, "text without NUL characters (%00)", raw)
     values = [v.strip() for raw in query.getlist(name) for v in raw.split(",")]
     return list(dict.fromkeys(v for v in values if v))
 

@@ -101,6 +101,8 @@ def test_malformed_upload_fields_are_400_naming_the_field(api, lab, sim_files, f
         "subjects/?code=%00",
         "trials/?label=%00",
         "summaries/aggregate/?group_by=trial_id%00&statistic=mean",
+        "curves/?protocol=%00",
+        "summaries/?subject_code=a%00",
     ],
 )
 def test_a_nul_byte_in_a_filter_is_a_400_naming_the_filter(api, query):
