@@ -167,56 +167,67 @@ def _rigid_checks(
         return []
     names = sorted({m for a, b, _ in pairs for m in (a, b)})
     col = {m: i for i, m in enumerate(names)}
-    # Contiguous copies: the pipeline's markers are strided views of one (n, m, 3) array.
+    # Contiguous copies: the pipeline's markers are strided views of one (n, m, 3) array,
+    # and differences of strided views cost twice the copy.
     pts = [np.ascontiguousarray(points[m], dtype=np.float64) for m in names]  # each (n, 3)
     li = np.array([col[a] for a, _, _ in pairs])
     lj = np.array([col[b] for _, b, _ in pairs])
-    err = np.empty((n, len(pairs)))  # (n, k): |distance - reference length|, NaN if missing
-    for k, (a, b, ln) in enumerate(pairs):  # one vectorised pass per pair, over all frames
+    # Laid out pair by pair and marker by marker (rows of n frames), so that every step
+    # below reads and writes contiguous rows.
+    err = np.empty((len(pairs), n))  # (k, n): |distance - reference length|, NaN if missing
+    for k, (a, b, ln) in enumerate(pairs):  # each distance once, over all frames
         d = pts[col[a]] - pts[col[b]]
-        err[:, k] = np.abs(np.sqrt(np.einsum("ni,ni->n", d, d)) - ln)
+        err[k] = np.abs(np.sqrt(np.einsum("ni,ni->n", d, d)) - ln)
     valid = np.isfinite(err)
     bad = valid & (err > LINK_TOLERANCE_MM)
-    incidence = np.zeros((len(pairs), len(names)))
-    incidence[np.arange(len(pairs)), li] = 1.0
-    incidence[np.arange(len(pairs)), lj] = 1.0
-    # Counts up to a few, exact in float32 (half the memory traffic of float64).
-    n_valid = valid.astype(np.float32) @ incidence.astype(np.float32)  # (n, m)
-    n_bad = bad.astype(np.float32) @ incidence.astype(np.float32)
+    own: list[list[int]] = [[] for _ in names]  # the pairs of each marker
+    for k in range(len(pairs)):
+        own[li[k]].append(k)
+        own[lj[k]].append(k)
+    n_valid = np.zeros((len(names), n), dtype=np.int16)  # (m, n) counts of pairs
+    n_bad = np.zeros((len(names), n), dtype=np.int16)
+    for i, ks in enumerate(own):
+        for k in ks:
+            n_valid[i] += valid[k]
+            n_bad[i] += bad[k]
     all_bad = (n_valid >= 1) & (n_bad == n_valid)
     # A marker with one rigid pair is blamed only when its partner is not itself to blame.
     primary = all_bad & (n_valid >= 2)
     partner = np.full(len(names), -1)
     for k in range(len(pairs)):
         partner[li[k]], partner[lj[k]] = lj[k], li[k]
-    single = (n_valid == 1) & all_bad
-    single_idx = np.flatnonzero(incidence.sum(axis=0) == 1)
+    single_idx = np.array([i for i, ks in enumerate(own) if len(ks) == 1], dtype=np.intp)
     suspect = primary.copy()
     if single_idx.size:
-        suspect[:, single_idx] |= single[:, single_idx] & ~primary[:, partner[single_idx]]
+        single = (n_valid[single_idx] == 1) & all_bad[single_idx]
+        suspect[single_idx] |= single & ~primary[partner[single_idx]]
     for m in derived:
         if m in col:
-            suspect[:, col[m]] = False
+            suspect[col[m]] = False
 
-    exchanged = np.zeros((n, len(names)), dtype=bool)
-    findings = _exchanges(pts, err, incidence, pairs, col, reference_pose, derived, frames, source)
+    exchanged = np.zeros((len(names), n), dtype=bool)
+    findings = _exchanges(pts, err, pairs, col, reference_pose, derived, frames, source)
     for _finding, (ia, ib, mask) in findings:
-        exchanged[:, ia] |= mask
-        exchanged[:, ib] |= mask
+        exchanged[ia] |= mask
+        exchanged[ib] |= mask
     out = [f for f, _ in findings]
-    if exchanged.any():
-        flags[exchanged.any(axis=1)] |= FLAG_EXCHANGE
+    if findings:
+        flags[exchanged.any(axis=0)] |= FLAG_EXCHANGE
     ghost = suspect & ~exchanged
-    if ghost.any():
-        flags[ghost.any(axis=1)] |= FLAG_GHOST
-    if bad.any():
-        flags[bad.any(axis=1)] |= FLAG_SEGMENT_LENGTH
-    for i in np.flatnonzero(ghost.any(axis=0)):
-        r = runs(ghost[:, i])
-        count = int(ghost[:, i].sum())
+    ghost_any = ghost.any(axis=1)
+    if ghost_any.any():
+        flags[ghost.any(axis=0)] |= FLAG_GHOST
+    bad_frames = bad.any(axis=0)
+    if bad_frames.any():
+        flags[bad_frames] |= FLAG_SEGMENT_LENGTH
+    for i in np.flatnonzero(ghost_any).tolist():
+        r = runs(ghost[i])
+        count = int(np.count_nonzero(ghost[i]))
         ranges = frame_ranges(r, frames)
-        own = err[ghost[:, i]][:, incidence[:, i] > 0]
-        off = float(np.max(own, where=np.isfinite(own), initial=0.0))
+        off = max(
+            float(np.max(row, where=np.isfinite(row), initial=0.0))
+            for row in (err[k][ghost[i]] for k in own[i])
+        )
         out.append(
             Finding(
                 "task.ghost",
@@ -230,18 +241,19 @@ def _rigid_checks(
                 ranges,
             )
         )
+    if not bad_frames.any():
+        return out
     # Segment lengths off where no marker was blamed (skin, or a marker slightly off).
-    explained = (ghost | exchanged)[:, li] | (ghost | exchanged)[:, lj]
-    other = bad & ~explained
-    if other.any():
-        per_link = other.sum(axis=0)
+    blamed = ghost | exchanged
+    other = bad & ~(blamed[li] | blamed[lj])
+    per_link = np.count_nonzero(other, axis=1)
+    if per_link.any():
         order = np.argsort(-per_link)[: int(np.count_nonzero(per_link))]
-        union = other.any(axis=1)
+        union = other.any(axis=0)
         ranges = frame_ranges(runs(union), frames)
-        count = int(union.sum())
+        count = int(np.count_nonzero(union))
         worst = "; ".join(
-            f"{describe(pairs[k][0], pairs[k][1])} by up to {float(err[other[:, k], k].max()):.0f}"
-            " mm"
+            f"{describe(pairs[k][0], pairs[k][1])} by up to {float(err[k][other[k]].max()):.0f} mm"
             for k in order[:3]
         )
         out.append(
@@ -269,10 +281,20 @@ def _swap_cost(
     return total
 
 
+def _kept_cost(err: np.ndarray, rows: list[int], where: np.ndarray) -> np.ndarray:
+    """:func:`_swap_cost` of the markers where they are, from their rows of ``err``.
+
+    The same sums in the same order, so the same numbers, without measuring a distance again.
+    """
+    total = np.zeros(where.shape[0])
+    for k in rows:
+        total += err[k, where]
+    return total
+
+
 def _exchanges(
     pts: Sequence[np.ndarray],
     err: np.ndarray,
-    incidence: np.ndarray,
     pairs: Sequence[tuple[str, str, float]],
     col: Mapping[str, int],
     reference_pose: Mapping[str, np.ndarray],
@@ -280,16 +302,24 @@ def _exchanges(
     frames: np.ndarray,
     source: str,
 ) -> list[tuple[Finding, tuple[int, int, np.ndarray]]]:
-    """Exchanged marker pairs, each with (index a, index b, its (n,) frame mask)."""
-    n = err.shape[0]
+    """Exchanged marker pairs, each with (index a, index b, its (n,) frame mask).
+
+    ``err`` is (pairs, frames): each rigid pair's length error, NaN where it is missing.
+    """
+    n = err.shape[1]
     names = sorted(col, key=col.__getitem__)
-    partners: dict[int, list[tuple[int, float]]] = {i: [] for i in range(len(names))}
-    for a, b, ln in pairs:
-        partners[col[a]].append((col[b], ln))
-        partners[col[b]].append((col[a], ln))
-    # Summed pair errors of each marker (float32 is precise enough for a gate).
-    load = np.where(np.isnan(err), 0.0, err).astype(np.float32) @ incidence.astype(np.float32)
-    load = np.ascontiguousarray(load.T)  # (m, n): each marker's frames side by side
+    partners: dict[int, list[tuple[int, float, int]]] = {i: [] for i in range(len(names))}
+    for k, (a, b, ln) in enumerate(pairs):
+        partners[col[a]].append((col[b], ln, k))
+        partners[col[b]].append((col[a], ln, k))
+    # Summed pair errors of each marker: an upper bound of what a swap can gain, to skip the
+    # frames that cannot gain enough (the bound is widened by far more than its rounding).
+    finite = np.where(np.isnan(err), 0.0, err)
+    load = np.zeros((len(names), n))
+    for i, ps in partners.items():
+        for _j, _ln, k in ps:
+            load[i] += finite[k]
+    gate = EXCHANGE_GAIN_MM * (1.0 - 1e-9)
     candidates = [
         (col[a], col[b])
         for ia, a in enumerate(names)
@@ -303,16 +333,27 @@ def _exchanges(
     ]
     out = []
     for ia, ib in candidates:
-        # Only frames where the pair carries enough error can gain enough by a swap.
-        where = np.flatnonzero(load[ia] + load[ib] > EXCHANGE_GAIN_MM)
-        pa = [(j, ln) for j, ln in partners[ia] if j != ib]
-        pb = [(j, ln) for j, ln in partners[ib] if j != ia]
-        if where.size < MIN_RUN_FRAMES or not pa or not pb:
+        pa = [(j, ln) for j, ln, _k in partners[ia] if j != ib]
+        pb = [(j, ln) for j, ln, _k in partners[ib] if j != ia]
+        if not pa or not pb:
             continue
+        where = np.flatnonzero(load[ia] + load[ib] > gate)
+        if where.size < MIN_RUN_FRAMES:
+            continue
+        rows = [k for j, _ln, k in partners[ia] if j != ib] + [
+            k for j, _ln, k in partners[ib] if j != ia
+        ]
+        kept = _kept_cost(err, rows[: len(pa)], where) + _kept_cost(err, rows[len(pa) :], where)
+        # The swapped cost is never negative: only frames kept above the gain can gain it.
+        where = where[kept > EXCHANGE_GAIN_MM]
+        if where.size < MIN_RUN_FRAMES:
+            continue
+        kept = kept[kept > EXCHANGE_GAIN_MM]
         a_pts, b_pts = pts[ia][where], pts[ib][where]
-        kept = _swap_cost(a_pts, pts, where, pa) + _swap_cost(b_pts, pts, where, pb)
         swapped = _swap_cost(b_pts, pts, where, pa) + _swap_cost(a_pts, pts, where, pb)
         hit = (kept - swapped > EXCHANGE_GAIN_MM) & (swapped < EXCHANGE_RATIO * kept)
+        if np.count_nonzero(hit) < MIN_RUN_FRAMES:
+            continue
         mask = np.zeros(n, dtype=bool)
         mask[where[hit]] = True
         r = runs(mask, MIN_RUN_FRAMES)
