@@ -374,21 +374,7 @@ class RunDetailSerializer(RunSerializer):
 class SummarySerializer(serializers.ModelSerializer):
     class Meta:
         model = AngleSummary
-        fields = [
-            "angle",
-            "group",
-            "minimum",
-            "maximum",
-            "mean",
-            "sd",
-            "p2_5",
-            "p97_5",
-            "range_of_motion",
-            "event_frame",
-            "value_at_event",
-            "n_valid",
-            "n_filled",
-        ]
+        fields = list(AngleSummary.SHOWN_FIELDS)
 
 
 class TrialSummary(serializers.Serializer):

@@ -156,6 +156,22 @@ class AngleSummary(models.Model):
     """
 
     LAB_LOOKUP = "trial_result__run__session__subject__lab"
+    # The fields a trial's summary shows, in order (the API's summary and the page's CSV).
+    SHOWN_FIELDS = (
+        "angle",
+        "group",
+        "minimum",
+        "maximum",
+        "mean",
+        "sd",
+        "p2_5",
+        "p97_5",
+        "range_of_motion",
+        "event_frame",
+        "value_at_event",
+        "n_valid",
+        "n_filled",
+    )
     SESSION_LOOKUP = "trial_result__run__session"
 
     trial_result = models.ForeignKey(

@@ -13,21 +13,7 @@ from collections.abc import Iterable
 
 from ujiweb.processing.models import AngleSummary
 
-COLUMNS = (
-    "angle",
-    "group",
-    "minimum",
-    "maximum",
-    "mean",
-    "sd",
-    "p2_5",
-    "p97_5",
-    "range_of_motion",
-    "event_frame",
-    "value_at_event",
-    "n_valid",
-    "n_filled",
-)
+COLUMNS = AngleSummary.SHOWN_FIELDS
 
 
 def _cell(value: object) -> str:
