@@ -27,7 +27,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from kinematics.capture import Capture
+from kinematics.capture import Capture, Channel
+from kinematics.gaps import missing_samples
 from kinematics.markers import REQUIRED
 
 MAX_COORDINATE_MM = 1.0e7
@@ -61,7 +62,8 @@ def capture_problems(capture: Capture) -> list[str]:
             "trajectories."
         )
         return out
-    for ch in (*capture.markers, *capture.model_outputs):
+    channels = (*capture.markers, *capture.model_outputs)
+    for ch in () if _all_within_bound(channels) else channels:
         problem = _value_problem(source, capture, ch.label, ch.values, ch.units)
         if problem:
             out.append(problem)
@@ -103,8 +105,35 @@ def _value_problem(
     )
 
 
+def _all_within_bound(channels: tuple[Channel, ...]) -> bool:
+    """Whether no value of ``channels`` but NaN is beyond :data:`MAX_COORDINATE_MM`: the quick
+    answer for a well-formed file, which :func:`_value_problem` then need not search.
+
+    A reader's channels are column views of one table: that table is reduced once, in
+    memory order, instead of every channel's strided columns. A table holds more than its
+    channels (the frame numbers, say), so ``False`` only means "not shown".
+    """
+    arrays: dict[int, np.ndarray] = {}
+    for ch in channels:
+        whole = ch.values.base
+        if not isinstance(whole, np.ndarray) or whole.dtype != ch.values.dtype:
+            whole = ch.values
+        arrays[id(whole)] = whole
+    # fmin and fmax skip NaN; an array of nothing but NaN reduces to NaN and is not shown.
+    return all(
+        a.size == 0
+        or (
+            -MAX_COORDINATE_MM <= np.fmin.reduce(a, axis=None)
+            and np.fmax.reduce(a, axis=None) <= MAX_COORDINATE_MM
+        )
+        for a in arrays.values()
+    )
+
+
 def one_point(capture: Capture) -> bool:
     """Whether two or more markers are present and all coincide in every frame they share."""
+    if len(capture.markers) < 2 or _two_markers_apart(capture):
+        return False
     stack = np.stack([ch.values for ch in capture.markers], axis=1)  # (n_frames, n_markers, 3)
     present = ~np.isnan(stack).any(axis=2)
     frames = present.sum(axis=1) >= 2
@@ -116,6 +145,22 @@ def one_point(capture: Capture) -> bool:
     return bool(np.nanmax(spread) < ONE_POINT_MM)
 
 
+def _two_markers_apart(capture: Capture) -> bool:
+    """Whether the first marker and another one, both present in a frame, are farther apart
+    there than :func:`one_point` allows: the quick answer for every real capture.
+
+    Two markers ``d`` apart are not both within ``d / 2`` of any centre (the triangle
+    inequality), so the frame's largest distance to the centre is at least ``d / 2``; twice
+    the margin keeps rounding out of it. ``False`` only means "not shown": the full test runs.
+    """
+    first = capture.markers[0].values
+    for ch in capture.markers[1:]:
+        apart = np.linalg.norm(first - ch.values, axis=1)  # NaN where either is missing
+        if np.fmax.reduce(apart, initial=0.0) > 4 * ONE_POINT_MM:
+            return True
+    return False
+
+
 def hand_span_problem(source: str, points: Mapping[str, np.ndarray], units: str) -> str | None:
     """The hand markers' span against :data:`HAND_SPAN_MM` (a wrong length unit), or None.
 
@@ -125,11 +170,14 @@ def hand_span_problem(source: str, points: Mapping[str, np.ndarray], units: str)
     names = sorted(points)
     if len(names) < 2:
         return None
-    stack = np.stack([points[n] for n in names], axis=1)
-    usable = ~np.isnan(stack).any(axis=2).any(axis=1)
-    if not usable.any():
+    missing = np.zeros(len(points[names[0]]), dtype=bool)
+    for n in names:
+        missing |= missing_samples(points[n])
+    usable = np.flatnonzero(~missing)
+    if not usable.size:
         return None
-    rows = stack[usable][:: max(1, int(usable.sum()) // 200)]  # 200 frames say it as well
+    every = usable[:: max(1, usable.size // 200)]  # 200 frames say it as well
+    rows = np.stack([points[n][every] for n in names], axis=1)
     gaps = np.linalg.norm(rows[:, :, None, :] - rows[:, None, :, :], axis=-1)
     span = float(np.median(gaps.max(axis=(1, 2))))
     low, high = HAND_SPAN_MM

@@ -12,7 +12,7 @@ from kinematics.errors import KinematicsInputError
 from kinematics.io.trc import parse_trc
 from kinematics.io.vicon_csv import parse_vicon_csv
 from kinematics.options import ProcessOptions
-from kinematics.quality.usable import capture_problems, hand_span_problem
+from kinematics.quality.usable import capture_problems, hand_span_problem, one_point
 from kinematics.simulate import simulate_session
 from tests import hostile_corpus as corpus
 
@@ -151,3 +151,179 @@ def test_cr_only_line_ends_are_read_like_crlf(good):
     assert cr.n_frames == crlf.n_frames
     for a, b in zip(cr.markers, crlf.markers, strict=True):
         np.testing.assert_array_equal(a.values, b.values)
+
+
+# --- The quick paths held to plain statements of the same rules -----------------------------
+# capture_problems reduces a reader's whole table once, one_point first looks for two markers
+# apart and hand_span_problem stacks only the frames it measures; each must answer as these
+# plain versions (written as the checks were before those shortcuts) do.
+
+MAX_MM = 1.0e7
+
+
+def plain_value_problem(capture) -> str | None:
+    """The first channel value neither NaN nor within 10 km of zero, as capture_problems
+    words it."""
+    for ch in (*capture.markers, *capture.model_outputs):
+        bad = ~np.isnan(ch.values) & ~(np.abs(ch.values) <= MAX_MM)
+        if bad.any():
+            row, col = (int(i[0]) for i in np.nonzero(bad))
+            what = "XYZ"[col] if ch.values.shape[1] == 3 else f"component {col + 1}"
+            return (
+                f"{capture.source}: {ch.label} {what} at frame {int(capture.frames[row])} "
+                f"(data row {row + 1}) is {float(ch.values[row, col]):g} {ch.units or '(no unit)'}"
+            )
+    return None
+
+
+def plain_one_point(capture) -> bool:
+    stack = np.stack([ch.values for ch in capture.markers], axis=1)
+    frames = (~np.isnan(stack).any(axis=2)).sum(axis=1) >= 2
+    if len(capture.markers) < 2 or not frames.any():
+        return False
+    shared = stack[frames]
+    spread = np.linalg.norm(shared - np.nanmean(shared, axis=1, keepdims=True), axis=2)
+    return bool(np.nanmax(spread) < 0.001)
+
+
+def plain_hand_span(points) -> float | None:
+    stack = np.stack([points[n] for n in sorted(points)], axis=1)
+    usable = ~np.isnan(stack).any(axis=2).any(axis=1)
+    if not usable.any():
+        return None
+    rows = stack[usable][:: max(1, int(usable.sum()) // 200)]
+    gaps = np.linalg.norm(rows[:, :, None, :] - rows[:, None, :, :], axis=-1)
+    return float(np.median(gaps.max(axis=(1, 2))))
+
+
+def one_table(capture, table: np.ndarray):
+    """``capture`` with its markers as column views of ``table``, as a reader returns them."""
+    markers = tuple(
+        dataclasses.replace(ch, values=table[:, 3 * i : 3 * i + 3])
+        for i, ch in enumerate(capture.markers)
+    )
+    return dataclasses.replace(capture, markers=markers, source="bad.csv")
+
+
+def table_of(capture) -> np.ndarray:
+    return np.concatenate([ch.values for ch in capture.markers], axis=1)
+
+
+@pytest.mark.parametrize(
+    "where",
+    [
+        None,
+        (5, 7, np.inf),
+        (70, 2, -np.inf),
+        (33, 40, 2e7),
+        (0, 0, -1.0000001e7),
+        (99, 11, 1e7),  # on the bound: allowed
+    ],
+)
+def test_a_coordinate_check_on_the_whole_table_names_what_the_plain_check_names(sim, where):
+    table = table_of(sim.task)
+    table[::9, 4] = np.nan  # missing samples are never a problem
+    if where is not None:
+        row, col, value = where
+        table[row, col] = value
+    task = one_table(sim.task, table)
+    expected = plain_value_problem(task)
+    found = capture_problems(task)
+    if expected is None:
+        assert found == []
+    else:
+        assert len(found) == 1 and found[0].startswith(expected + "; expected a finite value")
+
+
+def test_a_table_column_beyond_the_bound_that_is_no_channel_refuses_nothing(sim):
+    # Frame numbers past 10 km in the table the channels are views of: not a coordinate.
+    table = np.concatenate([np.full((sim.task.n_frames, 1), 5e7), table_of(sim.task)], axis=1)
+    task = one_table(sim.task, table[:, 1:])
+    assert task.markers[0].values.base is not None
+    assert plain_value_problem(task) is None
+    assert capture_problems(task) == []
+
+
+def test_a_model_output_beyond_the_bound_is_found_in_its_own_array(sim):
+    out = dataclasses.replace(sim.task.markers[0], label="SIM01:RElbowAngles", units="deg")
+    values = np.zeros((sim.task.n_frames, 3))
+    values[12, 1] = 3e7
+    task = dataclasses.replace(
+        sim.task, model_outputs=(dataclasses.replace(out, values=values),), source="bad.csv"
+    )
+    [message] = capture_problems(task)
+    assert message.startswith(plain_value_problem(task))
+    assert "SIM01:RElbowAngles Y at frame" in message and "3e+07 deg" in message
+
+
+def _jittered(sim, micrometres: float, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    centre = np.array([10.0, -4.0, 250.0])
+
+    def change(_i, v):
+        return centre + rng.normal(scale=micrometres * 1e-3 / 3, size=v.shape)
+
+    return with_values(sim.task, change)
+
+
+@pytest.mark.parametrize(
+    "capture",
+    [
+        "good",
+        "one point",
+        "jitter 0.2 um",
+        "jitter 2 um",
+        "first marker empty",
+        "half the cells missing",
+        "apart in one frame only",
+        "one marker",
+    ],
+)
+def test_one_point_answers_as_the_plain_check(sim, capture):
+    rng = np.random.default_rng(3)
+    task = {
+        "good": sim.task,
+        "one point": with_values(sim.task, lambda _i, v: v * 0 + 5.0),
+        "jitter 0.2 um": _jittered(sim, 0.2),
+        "jitter 2 um": _jittered(sim, 2.0),
+        "first marker empty": with_values(
+            _jittered(sim, 0.2), lambda i, v: v * np.nan if i == 0 else v
+        ),
+        "half the cells missing": with_values(
+            sim.task, lambda _i, v: np.where(rng.random(v.shape) < 0.5, np.nan, v * 0 + 1.0)
+        ),
+        "apart in one frame only": with_values(
+            sim.task,
+            lambda i, v: np.where((np.arange(len(v)) == 50)[:, None] & (i == 2), 0.01, 0.0),
+        ),
+        "one marker": dataclasses.replace(sim.task, markers=sim.task.markers[:1]),
+    }[capture]
+    assert one_point(task) == plain_one_point(task)
+
+
+def test_the_plain_and_quick_one_point_see_the_fixtures_both_ways(sim):
+    # The cases above include both answers, so the comparison can fail either way.
+    assert plain_one_point(_jittered(sim, 0.2)) and not plain_one_point(_jittered(sim, 2.0))
+
+
+@pytest.mark.parametrize("scale", [1.0, 1000.0, 0.001])
+@pytest.mark.parametrize("missing", [0.0, 0.1, 0.9])
+def test_the_hand_span_is_measured_on_the_frames_the_plain_check_measures(sim, scale, missing):
+    from kinematics.markers import map_markers
+
+    # 1,200 frames, each marker a few millimetres off from frame to frame, so that measuring
+    # other frames than the plain check gives another span.
+    rng = np.random.default_rng(int(100 * missing))
+    points = {}
+    for n, p in map_markers(sim.task, side="right").points.items():
+        moved = np.tile(p, (12, 1)) + rng.normal(scale=3.0, size=(12 * len(p), 3))
+        points[n] = np.where(rng.random((len(moved), 1)) < missing / 10, np.nan, moved * scale)
+    span = plain_hand_span(points)
+    message = hand_span_problem("t.csv", points, "mm")
+    assert span is not None
+    if 30.0 <= span <= 500.0:
+        assert message is None
+    else:
+        assert message is not None and message.startswith(
+            f"t.csv: the hand markers span {span:,.1f} mm"
+        )
