@@ -1,7 +1,15 @@
 """Entry point of ``python -m kinematics``."""
 
+import gc
 import sys
 
-from kinematics.cli import main
+# A command runs for a few seconds and exits. Python's cyclic collector would spend a tenth
+# of its CPU time walking, again and again, the hundreds of thousands of long-lived objects
+# the start-up makes (numba's type registries, the library's modules) to free next to nothing:
+# the data are numpy arrays, freed by reference counting. Only this entry point turns it off;
+# the library and the web workers keep Python's default.
+gc.disable()
+
+from kinematics.cli import main  # noqa: E402
 
 sys.exit(main())
