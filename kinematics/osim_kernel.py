@@ -17,7 +17,9 @@ the poses below it NaN, so their markers drop out of the fit, as in the array co
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -28,6 +30,9 @@ from kinematics.jit import kernel
 
 #: At most this many translation and rotation axes per joint (OpenSim's CustomJoint).
 AXES_PER_JOINT = 3
+#: Frames from which :func:`rigid_fit` splits the fit over two threads (a minute at 100 Hz:
+#: below it, starting the threads costs more than they save).
+PARALLEL_FRAMES = 6000
 
 
 @dataclass(frozen=True)
@@ -221,8 +226,11 @@ def _fit_frames(  # type: ignore[no-untyped-def]
     target,
     rot,
     shift,
+    first,
+    stop,
 ):
-    n, k = target.shape[0], m_loc.shape[0]
+    # Frames first to stop - 1 only: a frame's fit depends on no other frame.
+    k = m_loc.shape[0]
     poses = np.empty((parent.shape[0], 3, 4))
     tmp = np.empty((3, 4))
     src = np.empty((k, 3))
@@ -231,7 +239,7 @@ def _fit_frames(  # type: ignore[no-untyped-def]
     q = np.empty(4)
     a4 = np.empty((4, 4))
     v4 = np.empty((4, 4))
-    for f in range(n):
+    for f in range(first, stop):
         _pose_frame(
             f, parent, offset, child_inv, has_child, t_coord, t_axis, r_coord, r_axis, coords,
             poses, tmp,
@@ -324,7 +332,8 @@ def rigid_fit(
     """
     n = target.shape[0]
     rot, shift = np.empty((n, 3, 3)), np.empty((n, 3))
-    _fit_frames(
+    fit = partial(
+        _fit_frames,
         table.parent,
         table.offset,
         table.child_inverse,
@@ -340,6 +349,14 @@ def rigid_fit(
         rot,
         shift,
     )
+    if n < PARALLEL_FRAMES:
+        fit(0, n)
+        return rot, shift
+    # The longest step of writing a task: its two halves on two threads (the kernel releases
+    # the GIL; each writes only its own frames' rows), the same numbers as in one call.
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for done in [pool.submit(fit, 0, n // 2), pool.submit(fit, n // 2, n)]:
+            done.result()
     return rot, shift
 
 

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from kinematics import markers, pipeline
 from kinematics.io.osim import session_model
 from kinematics.io.osim_model import PLACEMENT_COORDINATES
-from kinematics.osim_kernel import coordinate_rows, joint_table, rigid_fit
+from kinematics.osim_kernel import PARALLEL_FRAMES, coordinate_rows, joint_table, rigid_fit
 from kinematics.osim_place import model_markers, placement, xzy_angles
 from kinematics.simulate import simulate_session
 
@@ -131,6 +131,25 @@ def test_the_fit_recovers_a_known_rigid_motion():
     r, t = rigid_fit(joint_table(model, rows, names), values, target)
     np.testing.assert_allclose(r, turn, rtol=0, atol=1e-12)
     np.testing.assert_allclose(t, np.broadcast_to(shift, (n, 3)), rtol=0, atol=1e-9)
+
+
+def test_a_long_task_fitted_on_two_threads_gives_the_numbers_of_its_halves_fitted_alone():
+    model, coordinates, measured = session("right", False, 0.5)
+    names = [m.name for m in model.markers if m.name in measured]
+    rng = np.random.default_rng(8)
+    n = PARALLEL_FRAMES + 1  # split in two, each half below the threshold: one call each
+    take = rng.integers(0, len(next(iter(coordinates.values()))), n)
+    target = np.stack([measured[k][take] for k in names], axis=1)
+    target[rng.random(target.shape[:2]) < 0.05] = np.nan  # missing markers, frames with < 3
+    target[17, 2:] = np.nan
+    rows, values = coordinate_rows({c: v[take] for c, v in coordinates.items()}, n)
+    table = joint_table(model, rows, names)
+    r, t = rigid_fit(table, values, target)
+    half = n // 2
+    parts = [rigid_fit(table, values[:, a:b], target[a:b]) for a, b in ((0, half), (half, n))]
+    assert np.isnan(t[17]).all() and np.isfinite(t[18]).all()
+    np.testing.assert_array_equal(r, np.concatenate([p[0] for p in parts]))
+    np.testing.assert_array_equal(t, np.concatenate([p[1] for p in parts]))
 
 
 def test_the_xzy_angles_are_scipys_intrinsic_xzy():
