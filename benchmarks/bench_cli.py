@@ -13,9 +13,12 @@ For each it prints the best and the median of ``--repeat`` runs, in wall seconds
 seconds of the child (user + system, from ``getrusage``; on a loaded machine the CPU figure
 moves far less than the wall one), the ratio of ``process`` to pandas, and the load average.
 With ``--importtime`` it also prints the modules whose import costs ``process`` the most
-(``python -X importtime``). Nothing is asserted.
+(``python -X importtime``); with ``--phases``, where one new process running the command's
+steps spends its CPU time (imports, reading, ``process_session``, writing), as the command
+runs them with Python's cyclic collector off. Nothing is asserted.
 
 Usage: python benchmarks/bench_cli.py [--minutes 10] [--repeat 5] [--data DIR] [--importtime]
+[--phases]
 (``--data`` keeps the generated captures in DIR and reuses them on the next run.)
 """
 
@@ -87,12 +90,43 @@ def import_costs(command: list[str], env: dict[str, str], top: int = 15) -> list
     ]  # noqa: E501
 
 
+#: The command's steps one after the other in a new process, each with its CPU seconds (all
+#: threads), system seconds and page faults, from getrusage.
+PHASES = """
+import gc, resource, sys
+gc.disable()
+last = resource.getrusage(resource.RUSAGE_SELF)
+def phase(name):
+    global last
+    now = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = now.ru_utime + now.ru_stime - last.ru_utime - last.ru_stime
+    print(f"  {name:<40} {cpu:6.3f} s CPU ({now.ru_stime - last.ru_stime:.3f} s system), "
+          f"{now.ru_minflt - last.ru_minflt:6d} page faults")
+    last = now
+import numpy
+phase("import numpy")
+import numba
+phase("import numba")
+from kinematics import pipeline
+phase("import the library (first kernel load)")
+ref1, ref2 = (pipeline.read(p) for p in sys.argv[1:3])
+phase("read Ref1 and Ref2")
+task = pipeline.read(sys.argv[3])
+phase("read the task")
+result = pipeline.process_session(ref1, ref2, [task], pipeline.ProcessOptions())
+phase("process_session")
+pipeline.write_outputs(result, sys.argv[4])
+phase("write the outputs")
+"""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--data", type=Path, default=None)
     parser.add_argument("--importtime", action="store_true")
+    parser.add_argument("--phases", action="store_true")
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -125,6 +159,13 @@ def main() -> None:
             for name, command in commands.items():
                 times[name].append(run(command, env))
         importtime = import_costs(process, env) if args.importtime else []
+        phases = []
+        if args.phases:
+            inputs = [str(data / f) for f in FILES] + [str(Path(tmp) / "phases")]
+            done = subprocess.run(
+                [py, "-c", PHASES, *inputs], env=env, check=True, capture_output=True, text=True
+            )
+            phases = done.stdout.splitlines()
 
     size_mb = task.stat().st_size / 1e6 if args.data else None
     print(f"task: {args.minutes:g} min at 100 Hz" + (f", {size_mb:.1f} MB" if size_mb else ""))
@@ -147,6 +188,9 @@ def main() -> None:
         print("largest imports of `process` (one run):")
         for line in importtime:
             print("  " + line)
+    if phases:
+        print("the command's steps in one new process:")
+        print("\n".join(phases))
 
 
 if __name__ == "__main__":
