@@ -67,9 +67,9 @@ class Spec:
         assert sorted(own) == sorted([*self.select, *self.from_trial]), own
 
 
-def result_ids(user, f: Filters) -> list[int]:
+def result_ids(user, f: Filters, *, pinned: models.QuerySet | None = None) -> list[int]:
     """Primary keys of the trial results the export covers, in the export's order."""
-    qs = queries.results_for(user, f).order_by(*queries._order(""), "pk")
+    qs = queries.results_for(user, f, pinned=pinned).order_by(*queries._order(""), "pk")
     return list(qs.values_list("pk", flat=True))
 
 
@@ -131,14 +131,20 @@ def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Tabl
     )
 
 
-def trial_table(user, f: Filters) -> pa.Table:
+def trial_table(user, f: Filters, *, pinned: models.QuerySet | None = None) -> pa.Table:
     """``t_rid`` (the result's key), ``N_FRAMES`` and the ``columns.TRIAL`` columns of every
     trial result the export covers, in the export's order: one row per trial (a 61st of the
-    summaries' rows), read in two statements (the ordered keys, then the columns)."""
-    ids = result_ids(user, f)
+    summaries' rows), read in two statements (the ordered keys, then the columns).
+
+    ``pinned`` (trial result ids as a subquery: a dataset version's,
+    :func:`ujiweb.datasets.selectors.pinned_results`) replaces the user's choice: exactly
+    those results, with no user, access policy or trial filter (the version's pins decide;
+    :func:`ujiweb.cohort.queries.results_for`). The version's files are built so.
+    """
+    ids = result_ids(user, f, pinned=pinned)
     expressions = queries.trial_expressions()
     found = (
-        queries.results_for(user, f)
+        queries.results_for(user, f, pinned=pinned)
         .order_by()
         .annotate(**{f"c_{k}": v for k, v in expressions.items()})
         .annotate(t_rid=models.F("pk"), t_n_frames=models.F("n_frames"))

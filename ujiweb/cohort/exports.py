@@ -9,18 +9,11 @@ same batches, so the two formats carry the same numbers by construction. The Par
 metadata holds the data dictionary (``ujiweb.columns``: every column's type, units and
 meaning; also in each field's metadata), where the angle dictionary is, and the query that
 made it.
-
-The earlier path stays for callers of :class:`ujiweb.cohort.rows.Rows`: ``csv_rows`` has the
-database print the rows of one SQL statement as CSV (``COPY (query) TO STDOUT`` on
-PostgreSQL, :mod:`csv` elsewhere) and ``parquet_stream`` reads such CSV blocks with the column
-types into Parquet row groups.
 """
 
 from __future__ import annotations
 
-import csv
 import io
-import itertools
 import json
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -28,83 +21,18 @@ from concurrent.futures import ThreadPoolExecutor
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
-from django.db import connection
 
 from ujiweb.cohort.columns import TYPES, Column
 from ujiweb.cohort.dictionary import ANGLES_URL
-from ujiweb.cohort.rows import Rows
-
-#: Bytes of CSV read per Parquet row group.
-BLOCK_BYTES = 4 << 20
-ROWS_PER_FETCH = 5000
 
 
 def csv_header(columns: Iterable[Column]) -> bytes:
     return (",".join(c.name for c in columns) + "\n").encode()
 
 
-def csv_rows(rows: Rows) -> Iterator[bytes]:
-    """The CSV text (no header) of ``rows``, in blocks."""
-    if connection.vendor == "postgresql":
-        yield from _copy(rows)
-    else:
-        yield from _python_csv(rows)
-
-
-def _copy(rows: Rows) -> Iterator[bytes]:
-    # The server sends COPY data a row at a time: gather them into blocks of BLOCK_BYTES / 16,
-    # or every row would travel alone through the response's iterator.
-    connection.ensure_connection()
-    with connection.connection.cursor() as cursor:
-        with cursor.copy(f"COPY ({rows.sql}) TO STDOUT WITH (FORMAT csv)", rows.params) as copy:
-            parts, size = [], 0
-            for part in copy:
-                parts.append(part)
-                size += len(part)
-                if size >= BLOCK_BYTES // 16:
-                    yield b"".join(parts)
-                    parts, size = [], 0
-            if parts:
-                yield b"".join(parts)
-
-
-def _python_csv(rows: Rows) -> Iterator[bytes]:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    with connection.chunked_cursor() as cursor:
-        cursor.execute(rows.sql, rows.params)
-        while batch := cursor.fetchmany(ROWS_PER_FETCH):
-            writer.writerows(["" if v is None else v for v in row] for row in batch)
-            yield buffer.getvalue().encode()
-            buffer.seek(0)
-            buffer.truncate()
-
-
 def csv_stream(columns: tuple[Column, ...], blocks: Iterable[bytes]) -> Iterator[bytes]:
     yield csv_header(columns)
     yield from blocks
-
-
-class _BlockReader(io.RawIOBase):
-    """A readable file over an iterator of byte blocks (what pyarrow's CSV reader reads)."""
-
-    def __init__(self, blocks: Iterable[bytes]):
-        self._blocks = iter(blocks)
-        self._left = b""
-
-    def readable(self) -> bool:
-        return True
-
-    def readinto(self, buffer) -> int:
-        while not self._left:
-            try:
-                self._left = next(self._blocks)
-            except StopIteration:
-                return 0
-        n = min(len(buffer), len(self._left))
-        buffer[:n] = self._left[:n]
-        self._left = self._left[n:]
-        return n
 
 
 class _Collector:
@@ -152,37 +80,6 @@ def arrow_schema(columns: tuple[Column, ...], *, query: str = "", kind: str = ""
         "ujiweb.query": query,
     }
     return pa.schema(fields, metadata=meta)
-
-
-def parquet_stream(
-    columns: tuple[Column, ...], blocks: Iterable[bytes], *, query: str = "", kind: str = ""
-) -> Iterator[bytes]:
-    """A Parquet file of the CSV text ``blocks`` (no header), one row group per block read."""
-    schema = arrow_schema(columns, query=query, kind=kind)
-    sink = _Collector()
-    blocks = iter(blocks)
-    first = next((b for b in blocks if b), None)
-    if first is None:  # no rows: pyarrow's reader refuses an empty text
-        with pq.ParquetWriter(sink, schema, compression="zstd") as writer:
-            writer.write_table(schema.empty_table())
-        yield sink.take()
-        return
-    reader = pa_csv.open_csv(
-        _BlockReader(itertools.chain([first], blocks)),
-        read_options=pa_csv.ReadOptions(
-            column_names=[c.name for c in columns], block_size=BLOCK_BYTES, use_threads=False
-        ),
-        convert_options=pa_csv.ConvertOptions(
-            column_types={f.name: f.type for f in schema},
-            strings_can_be_null=True,
-            quoted_strings_can_be_null=True,
-        ),
-    )
-    with pq.ParquetWriter(sink, schema, compression="zstd") as writer:
-        for batch in reader:
-            writer.write_batch(batch)
-            yield sink.take()
-    yield sink.take()
 
 
 #: How the CSV exports print a batch (no header: ``csv_header`` writes it once).

@@ -26,7 +26,7 @@ from ujiweb.cohort.filters import Filters
 @dataclass(frozen=True)
 class Rows:
     """``SELECT <columns> FROM ... [ORDER BY ...]``; sliceable and countable like a queryset
-    (for the pagination), and readable as a whole by the exports."""
+    (for the pagination)."""
 
     select: str  # without ORDER BY
     order: str  # "ORDER BY ..." of the export
@@ -53,13 +53,13 @@ class Rows:
             return [dict(zip(self.columns, row, strict=True)) for row in cursor.fetchall()]
 
 
-def _trials(user, f: Filters, pinned=None) -> tuple[str, tuple]:
+def _trials(user, f: Filters) -> tuple[str, tuple]:
     """The trial results of the query: ``t_rid``, ``t_ord``, ``t_n_frames`` and the
     ``c_<column>`` of every trial column."""
     expressions = queries.trial_expressions()
     order = [models.F(path).asc() for path in queries._order("")] + [models.F("pk").asc()]
     qs = (
-        queries.results_for(user, f, pinned=pinned)
+        queries.results_for(user, f)
         .annotate(**{f"c_{k}": v for k, v in expressions.items()})
         .annotate(
             t_rid=models.F("pk"),
@@ -84,10 +84,9 @@ def _trial_columns() -> list[str]:
     return [f't."c_{c.name}" AS "{c.name}"' for c in cols.TRIAL]
 
 
-def summaries(user, f: Filters, *, pinned=None) -> Rows:
-    """One row per trial result x angle (the columns of ``columns.TRIAL + SUMMARY``);
-    ``pinned``: see :func:`ujiweb.cohort.queries.results_for`."""
-    trials, params = _trials(user, f, pinned)
+def summaries(user, f: Filters) -> Rows:
+    """One row per trial result x angle (the columns of ``columns.TRIAL + SUMMARY``)."""
+    trials, params = _trials(user, f)
     s = "processing_anglesummary"
     own = {
         "angle": "s.angle",
@@ -123,9 +122,9 @@ def summaries(user, f: Filters, *, pinned=None) -> Rows:
     )
 
 
-def event_values(user, f: Filters, events: Sequence[str] = (), *, pinned=None) -> Rows:
+def event_values(user, f: Filters, events: Sequence[str] = ()) -> Rows:
     """One row per trial result x event x angle (``columns.TRIAL + EVENT_VALUE``)."""
-    trials, params = _trials(user, f, pinned)
+    trials, params = _trials(user, f)
     own = {
         "event": "e.name",
         "event_frame": "e.frame",

@@ -13,9 +13,11 @@ What a version holds (paths as in its ``manifest.tsv``)::
     bundles/<session>.zip          the OpenSim bundle of each session's pinned trials
     manifest.tsv                   every file above with its size (bytes) and SHA-256
 
-The exports read exactly the version's pinned trial results (never the sessions' newest
-runs). Nothing reads the clock: zip entries carry the day the version was frozen, JSON keys
-are sorted, rows come in the exports' order, and Parquet files hold no timestamp.
+The tables are written by the code of the API's CSV and Parquet exports
+(:mod:`ujiweb.cohort.batches`, :mod:`ujiweb.cohort.curves`), reading exactly the version's
+pinned trial results (never the sessions' newest runs). Nothing reads the clock: zip entries
+carry the day the version was frozen, JSON keys are sorted, rows come in the exports' order,
+and Parquet files hold no timestamp.
 """
 
 from __future__ import annotations
@@ -28,11 +30,12 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
 from kinematics import bids
 from kinematics.io import read_untrusted
+from ujiweb.cohort import batches, curves, exports
 from ujiweb.cohort import columns as cols
-from ujiweb.cohort import curves, exports, rows
 from ujiweb.cohort.columns import columns_dictionary
 from ujiweb.cohort.dictionary import records
 from ujiweb.cohort.filters import Filters
@@ -82,23 +85,25 @@ def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> 
     query = f"dataset={version.public_id}"
     every = Filters()
 
-    def table(name: str, columns, blocks: Callable[[], Iterator[bytes]]) -> None:
+    def table(name: str, columns, found: Callable[[], Iterator[pa.RecordBatch]]) -> None:
+        # The API's CSV and Parquet writers, on the same record batches as its exports.
         with (folder / f"{name}.csv").open("wb") as out:
-            for part in exports.csv_stream(columns, blocks()):
+            for part in exports.csv_stream(columns, exports.csv_of_batches(found())):
                 out.write(part)
         with (folder / f"{name}.parquet").open("wb") as out:
-            for part in exports.parquet_stream(columns, blocks(), query=query, kind=name):
+            for part in exports.parquet_of_batches(columns, found(), query=query, kind=name):
                 out.write(part)
 
+    trials = batches.trial_table(None, every, pinned=pinned)
     progress(0.05, "Writing the summaries")
-    summaries = rows.summaries(None, every, pinned=pinned)
-    table("summaries", cols.TRIAL + cols.SUMMARY, lambda: exports.csv_rows(summaries))
+    spec = batches.summary_spec(every)
+    table("summaries", cols.TRIAL + cols.SUMMARY, lambda: batches.batches(spec, trials))
     progress(0.15, "Writing the event values")
-    events = rows.event_values(None, every, pinned=pinned)
-    table("event_values", cols.TRIAL + cols.EVENT_VALUE, lambda: exports.csv_rows(events))
+    events = batches.event_value_spec(every)
+    table("event_values", cols.TRIAL + cols.EVENT_VALUE, lambda: batches.batches(events, trials))
     progress(0.25, "Writing the curves")
     plan = curves.plan(None, every, start=None, end=None, points=CURVE_POINTS, pinned=pinned)
-    table("curves", cols.TRIAL + cols.CURVE, lambda: curves.csv_blocks(plan))
+    table("curves", cols.TRIAL + cols.CURVE, lambda: curves.record_batches(plan))
     (folder / "data_dictionary.json").write_bytes(formats.json_bytes(data_dictionary()))
     (folder / "angle_dictionary.json").write_bytes(formats.json_bytes(list(records())))
     (folder / "datacite.json").write_bytes(formats.json_bytes(formats.datacite(dataset, facts)))

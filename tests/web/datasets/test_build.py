@@ -111,3 +111,38 @@ def test_the_bids_angles_are_the_apis_angle_series(frozen):
     theirs = pd.Series(series["angles"]["mcp2_flexion"]["values"], dtype=float).to_numpy()
     assert len(ours) == len(theirs)
     assert ((ours == theirs) | (pd.isna(ours) & pd.isna(theirs))).all()
+
+
+def _api_csv(api, path: str, version) -> pd.DataFrame:
+    response = api.get(path, {"format": "csv", "dataset": str(version.public_id)})
+    assert response.status_code == 200, response.content
+    return pd.read_csv(io.BytesIO(b"".join(response.streaming_content)))
+
+
+def test_a_versions_summaries_csv_holds_the_values_of_the_api_csv_of_its_trials(frozen):
+    version = build(frozen["version"])
+    ours = pd.read_csv(io.BytesIO(read(version, "summaries.csv")))
+    theirs = _api_csv(frozen["api"]["alice"], "/api/v1/summaries/", version)
+    assert len(ours) == 6 * 61
+    assert list(ours.columns) == list(theirs.columns)
+    pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+
+
+def test_a_versions_event_values_csv_holds_the_values_of_the_api_csv_of_its_trials(frozen):
+    api = frozen["api"]["alice"]
+    for session in frozen["sessions"][:2]:
+        trial = session.trials.first()
+        first = trial.file.parse_summary["first_frame"]
+        url = f"/api/v1/trials/{trial.public_id}/events/"
+        response = api.put(
+            url, {"events": {"onset": first + 10, "contact": first + 40}}, format="json"
+        )
+        assert response.status_code == 200, response.content
+    version = build(frozen["version"])
+    ours = pd.read_csv(io.BytesIO(read(version, "event_values.csv")))
+    theirs = _api_csv(api, "/api/v1/event-values/", version)
+    assert len(ours) == 2 * 2 * 61
+    assert set(ours["event"]) == {"onset", "contact"}
+    pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    parquet = pq.read_table(io.BytesIO(read(version, "event_values.parquet"))).to_pandas()
+    assert list(parquet["value"].fillna(-1e9)) == list(ours["value"].fillna(-1e9))

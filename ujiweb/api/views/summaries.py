@@ -53,17 +53,10 @@ STATISTIC = OpenApiParameter(
 
 def table_response(request, columns, found, name: str, kind: str):
     """Every row streamed as CSV or Parquet, as the request asked. ``found``: Arrow record
-    batches of ``columns`` (:mod:`ujiweb.cohort.batches`), or a :class:`rows.Rows`
-    statement."""
+    batches of ``columns`` (:mod:`ujiweb.cohort.batches`)."""
     query = request.GET.urlencode()
     parquet = request.accepted_renderer.format == "parquet"
-    if isinstance(found, rows.Rows):
-        blocks = exports.csv_rows(found)
-        if parquet:
-            body = exports.parquet_stream(columns, blocks, query=query, kind=kind)
-        else:
-            body = exports.csv_stream(columns, blocks)
-    elif parquet:
+    if parquet:
         body = exports.parquet_of_batches(columns, found, query=query, kind=kind)
     else:
         body = exports.csv_stream(columns, exports.csv_of_batches(found))
