@@ -42,13 +42,15 @@ def _own_temporary_folder(**_kwargs):
 
 @worker_ready.connect
 def _start_sweeping(**_kwargs):
-    """Publish again, periodically, the runs no worker holds; see ``ujiweb.processing.sweep``."""
+    """Publish again, periodically, the runs and the dataset builds no worker holds; see
+    ``ujiweb.processing.sweep`` and ``ujiweb.datasets.sweep``."""
     global _sweeper
     # Imported here: this module is imported while Django sets up (ujiweb/__init__.py),
     # before the models the sweep queries can be.
-    from ujiweb.processing.sweep import Sweeper
+    from ujiweb.datasets.sweep import sweep_builds_once
+    from ujiweb.processing.sweep import Sweeper, sweep_once
 
-    _sweeper = Sweeper().start()
+    _sweeper = Sweeper(passes=(sweep_once, sweep_builds_once)).start()
 
 
 @worker_shutdown.connect

@@ -102,7 +102,8 @@ class DatasetVersion(models.Model):
         settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL, related_name="+"
     )
     code_version = models.CharField(max_length=100, blank=True)
-    # The files: built by a worker (claimed like a run: a token guards the writes).
+    # The files: built by a worker (claimed like a run: a token guards the writes, a lease
+    # renewed by the worker, the sweep publishing again what no worker will take).
     build_status = models.CharField(
         max_length=16, choices=BuildStatus.choices, default=BuildStatus.NONE
     )
@@ -111,6 +112,11 @@ class DatasetVersion(models.Model):
     build_error = models.TextField(blank=True)
     build_token = models.UUIDField(null=True, blank=True)
     build_heartbeat_at = models.DateTimeField(null=True, blank=True)
+    build_queued_at = models.DateTimeField(null=True, blank=True)
+    # When the broker last took the build's task (empty: never, or the publish failed).
+    build_published_at = models.DateTimeField(null=True, blank=True)
+    # Builds taken over from a worker that stopped renewing its lease (killed, out of memory).
+    build_lost_workers = models.PositiveIntegerField(default=0)
     built_at = models.DateTimeField(null=True, blank=True)
     # Bumped by each withdrawal: a build of an older generation does not overwrite a newer one.
     generation = models.PositiveIntegerField(default=0)

@@ -4,7 +4,6 @@ queueing the build of a version's files (claimed and recorded by ``ujiweb.datase
 
 from __future__ import annotations
 
-import datetime as dt
 from collections.abc import Sequence
 
 from django.conf import settings
@@ -21,7 +20,7 @@ from ujiweb.cohort import filters, queries
 from ujiweb.datasets.formats import bare_doi, bare_orcid, doi_problem, orcid_problem
 from ujiweb.datasets.models import BuildStatus, Dataset, DatasetVersion, Licence, VersionPin
 from ujiweb.datasets.tasks import build_version
-from ujiweb.datasets.worker import BUILD_LEASE_SECONDS, drop_files
+from ujiweb.datasets.worker import drop_files, lease_expired_before
 from ujiweb.labs.models import Lab
 from ujiweb.problems import Problem, Refused
 
@@ -175,6 +174,7 @@ def freeze(*, user, dataset: Dataset, via: str = "web") -> DatasetVersion:
             frozen_by=user,
             code_version=", ".join(sorted({r.run.code_version for r in results})),
             build_status=BuildStatus.QUEUED,
+            build_queued_at=timezone.now(),
         )
         VersionPin.objects.bulk_create(
             VersionPin(
@@ -200,35 +200,49 @@ def freeze(*, user, dataset: Dataset, via: str = "web") -> DatasetVersion:
             via=via,
             details={"number": version.number, "trials": len(results), "query": version.query},
         )
-        transaction.on_commit(lambda: enqueue_build(version.pk))
+        transaction.on_commit(lambda: enqueue_build(version.pk), robust=True)
     return version
 
 
 def request_build(*, user, version: DatasetVersion) -> DatasetVersion:
     """Queue the build of ``version``'s files unless they are built or being built (the files
-    are kept: a build is asked for once, then downloaded many times). A queued build, or a
-    running one whose worker stopped renewing its heartbeat, is sent again (the message may
-    have been lost with a broker or a worker; a second delivery finds nothing to claim)."""
+    are kept: a build is asked for once, then downloaded many times). A failed build is asked
+    for again so. A queued build, or a running one whose worker stopped renewing its lease, is
+    sent again (the message may have been lost with a broker or a worker; a second delivery
+    finds nothing to claim)."""
     policy.require(user, Action.VIEW, version)
-    stale = timezone.now() - dt.timedelta(seconds=BUILD_LEASE_SECONDS)
+    now = timezone.now()
     with transaction.atomic():
         queued = DatasetVersion.objects.filter(
             pk=version.pk, build_status__in=[BuildStatus.NONE, BuildStatus.FAILED]
         ).update(
-            build_status=BuildStatus.QUEUED, build_progress=0.0, build_stage="", build_error=""
+            build_status=BuildStatus.QUEUED,
+            build_progress=0.0,
+            build_stage="",
+            build_error="",
+            build_queued_at=now,
+            build_published_at=None,
+            build_lost_workers=0,
         )
         waiting = DatasetVersion.objects.filter(
             models.Q(build_status=BuildStatus.QUEUED)
-            | models.Q(build_status=BuildStatus.RUNNING, build_heartbeat_at__lt=stale),
+            | models.Q(
+                build_status=BuildStatus.RUNNING, build_heartbeat_at__lt=lease_expired_before(now)
+            ),
             pk=version.pk,
         ).exists()
         if queued or waiting:
-            transaction.on_commit(lambda: enqueue_build(version.pk))
+            transaction.on_commit(lambda: enqueue_build(version.pk), robust=True)
     return DatasetVersion.objects.get(pk=version.pk)
 
 
-def enqueue_build(version_id: int) -> None:
+def enqueue_build(version_id: int, *, record: bool = True) -> None:
+    """Send the build's task (after its row is committed). With ``record``,
+    ``build_published_at`` says the broker has the message; a publish that fails leaves it
+    empty, and the sweep (:mod:`ujiweb.datasets.sweep`) sends the task again."""
     build_version.apply_async(args=[version_id], queue=settings.UJIWEB_PROCESSING_QUEUE)
+    if record:
+        DatasetVersion.objects.filter(pk=version_id).update(build_published_at=timezone.now())
 
 
 def withdraw_sessions(*, user, session_ids: Sequence[int], via: str) -> list[DatasetVersion]:
@@ -257,6 +271,9 @@ def withdraw_sessions(*, user, session_ids: Sequence[int], via: str) -> list[Dat
             build_error="",
             build_token=None,
             built_at=None,
+            build_queued_at=now,
+            build_published_at=None,
+            build_lost_workers=0,
             generation=models.F("generation") + 1,
         )
         audit.record(
@@ -273,7 +290,7 @@ def withdraw_sessions(*, user, session_ids: Sequence[int], via: str) -> list[Dat
                 "withdrawn_at": now.isoformat(),
             },
         )
-        transaction.on_commit(lambda pk=version.pk: enqueue_build(pk))
+        transaction.on_commit(lambda pk=version.pk: enqueue_build(pk), robust=True)
     return versions
 
 

@@ -18,9 +18,11 @@ removes those of killed processes).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,14 +51,17 @@ class ClaimLost(Exception):
 
 
 class Lease:
-    """Renews the claim's lease from a background thread while the run computes.
+    """Renews a claim's lease from a background thread while the work goes on: a run's here,
+    a dataset version's build in :mod:`ujiweb.datasets.tasks`.
 
-    The main thread calls :meth:`check` between steps; it raises ClaimLost once a renewal
-    found the claim gone.
+    ``renew()`` extends the lease and says whether the claim still holds; ``what`` names the
+    work in the log. The main thread calls :meth:`check` between steps; it raises ClaimLost
+    once a renewal found the claim gone.
     """
 
-    def __init__(self, claim: Claim, *, until_s: float | None = None):
-        self.claim = claim
+    def __init__(self, renew: Callable[[], bool], *, what: str, until_s: float | None = None):
+        self.renew = renew
+        self.what = what
         self.interval = settings.UJIWEB_RUN_LEASE_SECONDS / 3.0
         # Past the hard time limit a stuck run must not keep its lease: let it expire.
         self.deadline = time.monotonic() + until_s if until_s is not None else None
@@ -76,20 +81,22 @@ class Lease:
         try:
             while not self._stop.wait(self.interval):
                 if self.deadline is not None and time.monotonic() > self.deadline:
-                    log.error("run %s passed its hard time limit", self.claim.run_id)
+                    log.error("%s passed its hard time limit", self.what)
                     return
                 try:
-                    if not worker.renew_lease(self.claim):
+                    if not self.renew():
                         self._lost.set()
                         return
                 except Exception:  # a transient database error: try again next interval
-                    log.warning("lease renewal of run %s failed", self.claim.run_id, exc_info=True)
+                    log.warning("lease renewal of %s failed", self.what, exc_info=True)
+                    # on a new connection: the broken one would fail every later renewal
+                    connection.close()
         finally:
             connection.close()  # this thread's own connection
 
     def check(self) -> None:
         if self._lost.is_set():
-            raise ClaimLost(f"run {self.claim.run_id}: claim lost")
+            raise ClaimLost(f"{self.what}: claim lost")
 
 
 @dataclass
@@ -120,7 +127,9 @@ def execute(claim: Claim) -> None:
     until = limits.limits_of(run).hard_s
     with (
         files.staging_dir() as tmp,
-        Lease(claim, until_s=until) as lease,
+        Lease(
+            functools.partial(worker.renew_lease, claim), what=f"run {claim.run_id}", until_s=until
+        ) as lease,
         _Cleanup(claim, lab, attempt_folder),
     ):
         progress = _Progress(claim, lease)

@@ -19,6 +19,8 @@ queue is long (a periodic task would wait behind the backlog it is meant to repa
 surviving worker sweeps for a dead one. Several workers sweeping at once publish a run once
 per period: each publish is preceded by a conditional UPDATE of ``published_at`` that only one
 of them wins. A second delivery is harmless anyway: the claim lets one worker run a run.
+The same thread sweeps the builds of dataset versions (:mod:`ujiweb.datasets.sweep`) with
+:func:`publish_due`.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ from __future__ import annotations
 import datetime as dt
 import logging
 import threading
+from collections.abc import Callable, Sequence
 
 from django.conf import settings
-from django.db import connection
+from django.db import connection, models
 from django.db.models import Q
 from django.utils import timezone
 
@@ -51,35 +54,55 @@ def due_runs(now: dt.datetime) -> list[tuple[int, dt.datetime | None]]:
     return list(ProcessingRun.objects.filter(queued | expired).values_list("pk", "published_at"))
 
 
-def sweep_once() -> list[int]:
-    """One pass: publish each due run that this worker wins; returns their ids."""
-    now = timezone.now()
+def publish_due(
+    rows: models.QuerySet,
+    due: list[tuple[int, dt.datetime | None]],
+    *,
+    field: str,
+    publish: Callable[[int], None],
+    now: dt.datetime,
+    what: str,
+) -> list[int]:
+    """Publish each due row (``(pk, when it was last published)``) that this worker wins:
+    the first sweeper to move its ``field`` from that value to ``now``. A publish that fails
+    (the broker is down) puts the value back for the next pass and ends this one. Returns the
+    keys published."""
     sent: list[int] = []
-    for pk, published_at in due_runs(now):
-        # Only one sweeper wins a run per period: the first to move its published_at.
-        won = (
-            ProcessingRun.objects.filter(pk=pk, published_at=published_at)
-            if published_at is not None
-            else ProcessingRun.objects.filter(pk=pk, published_at__isnull=True)
-        ).update(published_at=now)
-        if not won:
+    for pk, published_at in due:
+        last = {field: published_at} if published_at is not None else {f"{field}__isnull": True}
+        if not rows.filter(pk=pk, **last).update(**{field: now}):
             continue
         try:
-            services.enqueue(pk, record=False)
+            publish(pk)
         except Exception:  # the broker is down: put it back for the next pass
-            log.warning("sweep: could not publish run %s", pk, exc_info=True)
-            ProcessingRun.objects.filter(pk=pk, published_at=now).update(published_at=None)
+            log.warning("sweep: could not publish %s %s", what, pk, exc_info=True)
+            rows.filter(pk=pk, **{field: now}).update(**{field: None})
             break  # the others would fail the same way
         sent.append(pk)
     if sent:
-        log.info("sweep: published %d run(s) again: %s", len(sent), sent)
+        log.info("sweep: published %d %s(s) again: %s", len(sent), what, sent)
     return sent
 
 
-class Sweeper:
-    """The thread of a worker's main process that calls :func:`sweep_once` periodically."""
+def sweep_once() -> list[int]:
+    """One pass: publish each due run that this worker wins; returns their ids."""
+    now = timezone.now()
+    return publish_due(
+        ProcessingRun.objects.all(),
+        due_runs(now),
+        field="published_at",
+        publish=lambda pk: services.enqueue(pk, record=False),
+        now=now,
+        what="run",
+    )
 
-    def __init__(self) -> None:
+
+class Sweeper:
+    """The thread of a worker's main process that calls each of ``passes`` (by default
+    :func:`sweep_once`) periodically."""
+
+    def __init__(self, passes: Sequence[Callable[[], object]] = (sweep_once,)) -> None:
+        self._passes = tuple(passes)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="run-sweep", daemon=True)
 
@@ -94,7 +117,8 @@ class Sweeper:
     def _loop(self) -> None:
         while True:
             try:
-                sweep_once()
+                for one_pass in self._passes:
+                    one_pass()
                 scratch.tidy()
             except Exception:  # the database is unreachable: the next pass tries again
                 log.warning("sweep failed; trying again in the next pass", exc_info=True)

@@ -81,7 +81,7 @@ def process_run(self, run_id: int, failures: int = 0, resume: str | None = None)
             return "unreachable"
         raise self.retry(
             exc=exc,
-            countdown=_delay(failures),
+            countdown=retry_delay(failures),
             args=[run_id],
             kwargs={"failures": failures + 1, "resume": resume},
         ) from exc
@@ -127,7 +127,7 @@ def _run(task, claim: Claim, failures: int) -> str:
         _quietly(worker.release_for_retry, claim, reason=type(exc).__name__)
         raise task.retry(
             exc=exc,
-            countdown=_delay(failures),
+            countdown=retry_delay(failures),
             args=[claim.run_id],
             kwargs={"failures": failures + 1, "resume": str(claim.token)},
         ) from exc
@@ -143,7 +143,8 @@ def _fail(claim: Claim, **fields) -> None:
         runner.remove_run_files(claim.run_id)
 
 
-def _delay(failures: int) -> float:
+def retry_delay(failures: int) -> float:
+    """Seconds before the retry after ``failures`` transient failures: doubling each time."""
     return settings.UJIWEB_RUN_RETRY_DELAY_SECONDS * 2**failures
 
 
