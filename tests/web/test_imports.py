@@ -92,7 +92,7 @@ def layer_of(module: str) -> str:
         return "policy"
     if app_of(module) == "cohort":
         return "reads"  # the cohort queries and their exports: SQL and streams, no writes
-    if leaf in ("selectors", "files", "formats", "bundle", "limits"):
+    if leaf in ("selectors", "files", "formats", "bundle", "limits", "checks"):
         return "reads"
     if leaf in ("services", "deletion", "worker", "runner", "tasks", "sweep") or (
         "services" in parts[:-1]

@@ -15,7 +15,7 @@ rules (restated here, independently of the policy module) say:
 
 Lab A also has a dataset whose version 1 holds the session: the version is read by exactly
 those who read every session in it (here, the session's readers), the dataset by lab A's
-members and the version's readers; creating and freezing datasets is for lab A's managers.
+members and the version's readers; creating, editing and freezing datasets is for lab A's managers.
 
 Made-up ids of every kind are missing for everybody, owners included.
 """
@@ -68,7 +68,7 @@ CHANGERS = {
     "contribute": {"manager", "contributor"},
     "share": {"manager"},
     "delete": {"manager"},
-    "publish": {"manager"},  # create a dataset of the lab, freeze a version
+    "publish": {"manager"},  # create a dataset of the lab, edit it, freeze a version
     "publish-lab": {"manager"},
 }
 
@@ -119,6 +119,9 @@ NEW_DATASET = {
     "authors": [{"name": "A"}],
     "licence": "CC0-1.0",
 }
+
+
+CITED = {"title": "A", "description": "B", "authors": "C", "licence": "CC0-1.0"}
 
 
 def version_page(name, *extra):
@@ -202,6 +205,10 @@ TRIES = [
     Try("API version rows", "api-rows", "view", "get", api("summaries/?dataset={version}")),
     Try("freeze page", "page", "publish", "post", page("web:dataset-freeze", "dataset")),
     Try("API freeze", "api", "publish", "post", api("datasets/{dataset}/freeze/"), {}),
+    Try("dataset edit page", "page", "publish", "get", page("web:dataset-edit", "dataset")),
+    # The dataset's own values sent back: every try leaves the world as it was.
+    Try("dataset edit", "page", "publish", "post", page("web:dataset-edit", "dataset"), CITED),
+    Try("API dataset edit", "api", "publish", "patch", api("datasets/{dataset}/"), {"title": "A"}),
     Try("API new dataset", "api", "publish-lab", "post", api("datasets/"), NEW_DATASET),
     # API changes
     Try("API edit session", "api", "contribute", "patch", api("sessions/{session}/"), NOTE),

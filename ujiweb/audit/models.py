@@ -29,6 +29,7 @@ class AuditAction(models.TextChoices):
     MEMBER_REMOVED = "member_removed", "Member removed"
     STORED_ANYWAY = "stored_anyway", "Stored despite the checks"
     DATASET_CREATED = "dataset_created", "Dataset created"
+    DATASET_EDITED = "dataset_edited", "Dataset edited"
     DATASET_FROZEN = "dataset_frozen", "Dataset version frozen"
     DATASET_WITHDRAWAL = "dataset_withdrawal", "Sessions withdrawn from a dataset"
     DATASET_DOWNLOADED = "dataset_downloaded", "Dataset file downloaded"

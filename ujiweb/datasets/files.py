@@ -78,7 +78,7 @@ def describe(path: str) -> str:
 
 def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> list[str]:
     """Write every file of ``version`` into the empty ``folder``; returns their paths."""
-    dataset = version.dataset
+    cited = version.cited  # as frozen: a later edit of the dataset changes no file
     facts = selectors.facts_of(version)
     pinned = selectors.pinned_results(version)
     stamp = tuple(version.frozen_at.timetuple())[:6]
@@ -106,8 +106,8 @@ def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> 
     table("curves", cols.TRIAL + cols.CURVE, lambda: curves.record_batches(plan))
     (folder / "data_dictionary.json").write_bytes(formats.json_bytes(data_dictionary()))
     (folder / "angle_dictionary.json").write_bytes(formats.json_bytes(list(records())))
-    (folder / "datacite.json").write_bytes(formats.json_bytes(formats.datacite(dataset, facts)))
-    (folder / "CITATION.cff").write_bytes(formats.citation_cff(dataset, facts))
+    (folder / "datacite.json").write_bytes(formats.json_bytes(formats.datacite(cited, facts)))
+    (folder / "CITATION.cff").write_bytes(formats.citation_cff(cited, facts))
 
     progress(0.4, "Writing the OpenSim bundles")
     (folder / "bundles").mkdir()
@@ -127,7 +127,7 @@ def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> 
     paths = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     listed = [*paths, "README.txt", "manifest.tsv"]
     files = [(p, describe(p)) for p in sorted(listed)]
-    (folder / "README.txt").write_bytes(formats.readme(dataset, facts, files))
+    (folder / "README.txt").write_bytes(formats.readme(cited, facts, files))
     entries = [(p, *digest_of(folder / p)) for p in sorted([*paths, "README.txt"])]
     (folder / "manifest.tsv").write_bytes(formats.manifest_tsv(entries))
     return sorted(listed)
@@ -156,7 +156,7 @@ def _by_run(version: DatasetVersion):
 
 def write_bids_tree(version: DatasetVersion, root: Path, facts: formats.Facts) -> list[Path]:
     """The version's Motion-BIDS tree in ``root``, one recording in memory at a time."""
-    dataset = version.dataset
+    cited = version.cited
     pins = list(selectors.live_pins(version))
     codes = _subject_codes(pins)
     participants, seen = [], set()
@@ -179,19 +179,19 @@ def write_bids_tree(version: DatasetVersion, root: Path, facts: formats.Facts) -
             )
         )
     info = bids.DatasetInfo(
-        name=dataset.title,
-        licence_spdx=dataset.licence,
+        name=cited.title,
+        licence_spdx=cited.licence,
         authors=tuple(
             bids.Author(a["name"], a.get("affiliation", ""), a.get("orcid", ""))
-            for a in dataset.authors
+            for a in cited.authors
         ),
-        how_to_acknowledge=formats.citation_text(dataset, facts),
+        how_to_acknowledge=formats.citation_text(cited, facts),
         code_version=version.code_version,
-        readme=dataset.description,
-        funding=tuple(line for line in dataset.funding.splitlines() if line.strip()),
-        ethics=tuple(line for line in dataset.ethics.splitlines() if line.strip()),
-        keywords=tuple(dataset.keywords),
-        doi=dataset.doi,
+        readme=cited.description,
+        funding=tuple(line for line in cited.funding.splitlines() if line.strip()),
+        ethics=tuple(line for line in cited.ethics.splitlines() if line.strip()),
+        keywords=tuple(cited.keywords),
+        doi=cited.doi,
         version=str(version.number),
         release_date=facts.issued,
         withdrawn_notice=facts.withdrawn,

@@ -1,7 +1,8 @@
 """The citation files of a dataset version, and the checks of what is cited.
 
-Everything here is a pure function of the dataset's fields and the version's facts (no
-clock is read, JSON keys are sorted), so two builds of a version write the same bytes:
+Everything here is a pure function of what is cited (:class:`ujiweb.datasets.models.Cited`:
+a version's as frozen, for its files) and the version's facts (no clock is read, JSON keys
+are sorted), so two builds of a version write the same bytes:
 
 - ``datacite.json``: the DataCite metadata kernel (schema 4.5, as the DataCite REST API
   takes its ``attributes``): creators, titles, publisher, publicationYear, types
@@ -19,7 +20,7 @@ import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from ujiweb.datasets.models import LICENCE_URLS, Licence
+from ujiweb.datasets.models import LICENCE_URLS, Cited, Licence
 
 #: The method, cited by every dataset (docs/method.md, "Sources").
 METHOD_DOI = "10.13140/RG.2.2.13115.21282"
@@ -98,15 +99,15 @@ class Facts:
     publisher: str  # the dataset's lab
 
 
-def citation_text(dataset, facts: Facts) -> str:
+def citation_text(cited: Cited, facts: Facts) -> str:
     """The citation the page shows and the files repeat: the dataset's own, or one made
     from the authors, year, title, version, publisher and DOI."""
-    if dataset.how_to_cite.strip():
-        return dataset.how_to_cite.strip()
-    names = "; ".join(a["name"] for a in dataset.authors) or facts.publisher
-    doi = f" https://doi.org/{dataset.doi}" if dataset.doi else ""
+    if cited.how_to_cite.strip():
+        return cited.how_to_cite.strip()
+    names = "; ".join(a["name"] for a in cited.authors) or facts.publisher
+    doi = f" https://doi.org/{cited.doi}" if cited.doi else ""
     return (
-        f"{names} ({facts.issued[:4]}). {dataset.title} (version {facts.version}) "
+        f"{names} ({facts.issued[:4]}). {cited.title} (version {facts.version}) "
         f"[Data set]. {facts.publisher}.{doi}"
     )
 
@@ -125,10 +126,10 @@ def _lines(text: str) -> list[str]:
     return [line.strip() for line in text.splitlines() if line.strip()]
 
 
-def datacite(dataset, facts: Facts) -> dict:
-    licence = Licence(dataset.licence)
+def datacite(cited: Cited, facts: Facts) -> dict:
+    licence = Licence(cited.licence)
     creators = []
-    for a in dataset.authors:
+    for a in cited.authors:
         creator: dict = {"name": a["name"], "nameType": "Personal"}
         if a.get("affiliation"):
             creator["affiliation"] = [{"name": a["affiliation"]}]
@@ -141,7 +142,7 @@ def datacite(dataset, facts: Facts) -> dict:
                 }
             ]
         creators.append(creator)
-    descriptions = [{"description": dataset.description, "descriptionType": "Abstract"}]
+    descriptions = [{"description": cited.description, "descriptionType": "Abstract"}]
     descriptions.append(
         {
             "description": f"Contributing labs: {', '.join(facts.labs)}. "
@@ -155,7 +156,7 @@ def datacite(dataset, facts: Facts) -> dict:
         descriptions.append({"description": facts.withdrawn, "descriptionType": "Other"})
     out: dict = {
         "creators": creators,
-        "titles": [{"title": dataset.title}],
+        "titles": [{"title": cited.title}],
         "publisher": {"name": facts.publisher},
         "publicationYear": facts.issued[:4],
         "types": {"resourceTypeGeneral": "Dataset", "resourceType": "Hand kinematics"},
@@ -170,12 +171,12 @@ def datacite(dataset, facts: Facts) -> dict:
         ],
         "descriptions": descriptions,
         "version": str(facts.version),
-        "subjects": [{"subject": k} for k in dataset.keywords],
+        "subjects": [{"subject": k} for k in cited.keywords],
         "contributors": [
             {"name": lab, "nameType": "Organizational", "contributorType": "DataCollector"}
             for lab in facts.labs
         ],
-        "fundingReferences": [{"funderName": line} for line in _lines(dataset.funding)],
+        "fundingReferences": [{"funderName": line} for line in _lines(cited.funding)],
         "dates": [{"date": facts.issued, "dateType": "Issued"}],
         "relatedIdentifiers": [
             {
@@ -201,9 +202,9 @@ def datacite(dataset, facts: Facts) -> dict:
         ],
         "language": "en",
     }
-    if dataset.doi:
-        out["doi"] = dataset.doi
-        out["identifiers"] = [{"identifier": dataset.doi, "identifierType": "DOI"}]
+    if cited.doi:
+        out["doi"] = cited.doi
+        out["identifiers"] = [{"identifier": cited.doi, "identifierType": "DOI"}]
     return out
 
 
@@ -216,30 +217,30 @@ def _yaml_text(text: str) -> str:
     return json.dumps(text, ensure_ascii=False)
 
 
-def citation_cff(dataset, facts: Facts) -> bytes:
+def citation_cff(cited: Cited, facts: Facts) -> bytes:
     lines = [
         "cff-version: 1.2.0",
         f"message: {_yaml_text('If you use this dataset, please cite it as below.')}",
         "type: dataset",
-        f"title: {_yaml_text(dataset.title)}",
+        f"title: {_yaml_text(cited.title)}",
         f"version: {_yaml_text(str(facts.version))}",
         f"date-released: {_yaml_text(facts.issued)}",
-        f"license: {_yaml_text(dataset.licence)}",
-        f"abstract: {_yaml_text(dataset.description)}",
+        f"license: {_yaml_text(cited.licence)}",
+        f"abstract: {_yaml_text(cited.description)}",
         "authors:",
     ]
-    authors = dataset.authors or [{"name": facts.publisher}]
+    authors = cited.authors or [{"name": facts.publisher}]
     for a in authors:
         lines.append(f"  - name: {_yaml_text(a['name'])}")
         if a.get("affiliation"):
             lines.append(f"    affiliation: {_yaml_text(a['affiliation'])}")
         if a.get("orcid"):
             lines.append(f"    orcid: {_yaml_text('https://orcid.org/' + a['orcid'])}")
-    if dataset.doi:
-        lines.append(f"doi: {_yaml_text(dataset.doi)}")
-    if dataset.keywords:
+    if cited.doi:
+        lines.append(f"doi: {_yaml_text(cited.doi)}")
+    if cited.keywords:
         lines.append("keywords:")
-        lines += [f"  - {_yaml_text(k)}" for k in dataset.keywords]
+        lines += [f"  - {_yaml_text(k)}" for k in cited.keywords]
     lines += [
         "references:",
         "  - type: article",
@@ -268,23 +269,23 @@ def manifest_tsv(entries: Iterable[tuple[str, int, str]]) -> bytes:
     return ("\n".join(rows) + "\n").encode()
 
 
-def readme(dataset, facts: Facts, files: Sequence[tuple[str, str]]) -> bytes:
+def readme(cited: Cited, facts: Facts, files: Sequence[tuple[str, str]]) -> bytes:
     """``README.txt``: what the dataset is, how to cite it, and what each file holds."""
-    title = f"{dataset.title}, version {facts.version}"
+    title = f"{cited.title}, version {facts.version}"
     parts = [
         title,
         "=" * len(title),
         "",
-        dataset.description.strip(),
+        cited.description.strip(),
         "",
-        f"Licence: {dataset.licence}. Released {facts.issued} by {facts.publisher}.",
+        f"Licence: {cited.licence}. Released {facts.issued} by {facts.publisher}.",
         f"Contributing labs: {', '.join(facts.labs) or 'none'}.",
         f"Counts: {facts.counts['labs']} labs, {facts.counts['subjects']} subjects, "
         f"{facts.counts['sessions']} sessions, {facts.counts['trials']} trials.",
     ]
     if facts.withdrawn:
         parts += ["", facts.withdrawn]
-    parts += ["", "How to cite", "-----------", citation_text(dataset, facts), "", "Method:"]
+    parts += ["", "How to cite", "-----------", citation_text(cited, facts), "", "Method:"]
     parts += [METHOD_TEXT, "", "Files", "-----"]
     parts += [f"{path:<34} {what}" for path, what in files]
     return ("\n".join(parts) + "\n").encode()

@@ -4,6 +4,9 @@ A :class:`Dataset` holds what is cited (title, authors, licence...) and the coho
 is made from (the query string of the cohort exports). Freezing resolves the query to its
 trial results and makes a :class:`DatasetVersion`; each :class:`VersionPin` names one trial
 and the run whose result the version holds, so nothing uploaded or re-run later changes it.
+The version also keeps what the dataset cited when it was frozen (``metadata``): the
+managers' later edits of the dataset show on the dataset's page and in later versions, never
+in a frozen version's files or landing page.
 
 A session deleted later (consent withdrawn) leaves its pins with no result and no session,
 dated: the version's files are rebuilt without it and say how many sessions were withdrawn
@@ -13,6 +16,7 @@ sessions (``EVERY_SESSION_LOOKUP``): those who read every one of them.
 
 from __future__ import annotations
 
+import dataclasses
 import uuid
 
 from django.conf import settings
@@ -52,6 +56,27 @@ class BuildStatus(models.TextChoices):
     FAILED = "failed", "Failed"
 
 
+@dataclasses.dataclass(frozen=True)
+class Cited:
+    """What a dataset cites: its current fields (:attr:`Dataset.cited`), which its managers
+    may edit, or a version's as they were when it was frozen (:attr:`DatasetVersion.cited`),
+    which never change. Every citation file and landing page is made from one of these."""
+
+    title: str
+    description: str
+    authors: list  # [{"name", "affiliation", "orcid"}]
+    licence: str
+    how_to_cite: str
+    funding: str
+    ethics: str
+    keywords: list
+    doi: str
+
+
+#: The fields of :class:`Cited`: the dataset's editable fields, snapshotted by each version.
+CITED = tuple(f.name for f in dataclasses.fields(Cited))
+
+
 class Dataset(models.Model):
     LAB_LOOKUP = "lab"
     # Read by the members of its lab, and by whoever reads one of its versions.
@@ -87,6 +112,10 @@ class Dataset(models.Model):
     def __str__(self) -> str:
         return self.title
 
+    @property
+    def cited(self) -> Cited:
+        return Cited(**{name: getattr(self, name) for name in CITED})
+
 
 class DatasetVersion(models.Model):
     LAB_LOOKUP = "dataset__lab"
@@ -97,6 +126,8 @@ class DatasetVersion(models.Model):
     dataset = models.ForeignKey(Dataset, on_delete=models.CASCADE, related_name="versions")
     number = models.PositiveIntegerField()
     query = models.TextField(blank=True, help_text="The dataset's query when it was frozen.")
+    # The dataset's cited fields (CITED) when it was frozen: its files and page use these.
+    metadata = models.JSONField(default=dict)
     frozen_at = models.DateTimeField()
     frozen_by = models.ForeignKey(
         settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL, related_name="+"
@@ -132,7 +163,11 @@ class DatasetVersion(models.Model):
         ]
 
     def __str__(self) -> str:
-        return f"{self.dataset.title}, version {self.number}"
+        return f"{self.metadata.get('title') or self.dataset.title}, version {self.number}"
+
+    @property
+    def cited(self) -> Cited:
+        return Cited(**{name: self.metadata[name] for name in CITED})
 
 
 class VersionPin(models.Model):

@@ -1,128 +1,29 @@
-"""Writing datasets: creating one, freezing versions, withdrawing deleted sessions, and
-queueing the build of a version's files (claimed and recorded by ``ujiweb.datasets.worker``).
+"""Writing datasets: creating one, editing what it cites, freezing versions, withdrawing
+deleted sessions, and queueing the build of a version's files (claimed and recorded by
+``ujiweb.datasets.worker``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 from django.conf import settings
 from django.db import models, transaction
 from django.http import QueryDict
 from django.utils import timezone
-from rest_framework.exceptions import ValidationError
 
 from ujiweb.access import policy
 from ujiweb.access.policy import Action
 from ujiweb.audit import services as audit
 from ujiweb.audit.models import AuditAction
 from ujiweb.cohort import filters, queries
-from ujiweb.datasets.formats import bare_doi, bare_orcid, doi_problem, orcid_problem
-from ujiweb.datasets.models import BuildStatus, Dataset, DatasetVersion, Licence, VersionPin
+from ujiweb.datasets import checks
+from ujiweb.datasets.models import CITED, BuildStatus, Dataset, DatasetVersion, VersionPin
 from ujiweb.datasets.tasks import build_version
 from ujiweb.datasets.worker import drop_files, lease_expired_before
 from ujiweb.labs.models import Lab
 from ujiweb.problems import Problem, Refused
-
-MAX_AUTHORS = 200
-MAX_KEYWORDS = 50
-
-
-def _text(problems: list[Problem], field: str, value, *, required: bool, limit: int) -> str:
-    text = "" if value is None else str(value).strip()
-    if "\x00" in text:
-        problems.append(Problem(field, "", "expected text without NUL characters"))
-    elif required and not text:
-        problems.append(Problem(field, "", "this field is required"))
-    elif len(text) > limit:
-        problems.append(Problem(field, "", f"at most {limit} characters; got {len(text)}"))
-    return text
-
-
-def clean_authors(raw, problems: list[Problem]) -> list[dict]:
-    """``[{"name", "affiliation", "orcid"}]`` from a list of such objects (ORCID optional and
-    checked, stored bare)."""
-    if not isinstance(raw, list) or not raw:
-        problems.append(Problem("authors", "", "expected one or more authors, each with a name"))
-        return []
-    if len(raw) > MAX_AUTHORS:
-        problems.append(Problem("authors", "", f"at most {MAX_AUTHORS} authors"))
-        return []
-    out = []
-    for i, author in enumerate(raw):
-        field = f"authors.{i}"
-        if not isinstance(author, dict):
-            problems.append(Problem(field, "", "expected an object with name, affiliation, orcid"))
-            continue
-        unknown = sorted(set(author) - {"name", "affiliation", "orcid"})
-        if unknown:
-            problems.append(Problem(field, "", f"unknown keys {unknown}; expected name, "
-                                               "affiliation, orcid"))  # fmt: skip
-        name = _text(problems, f"{field}.name", author.get("name"), required=True, limit=200)
-        affiliation = _text(
-            problems, f"{field}.affiliation", author.get("affiliation"), required=False, limit=300
-        )
-        orcid = _text(problems, f"{field}.orcid", author.get("orcid"), required=False, limit=60)
-        if orcid and (why := orcid_problem(orcid)):
-            problems.append(Problem(f"{field}.orcid", "", why))
-        out.append({"name": name, "affiliation": affiliation, "orcid": bare_orcid(orcid)})
-    return out
-
-
-def clean_query(raw: str, problems: list[Problem]) -> str:
-    """The cohort query as a canonical query string, checked as the exports check it."""
-    text = (raw or "").strip().lstrip("?")
-    query = QueryDict(text)
-    unknown = [name for name in query if name not in filters.NAMES]
-    if unknown:
-        problems.append(
-            Problem(
-                "query",
-                "",
-                f"unknown filter {unknown[0]!r}; the filters are {', '.join(filters.NAMES)}",
-            )  # fmt: skip
-        )
-        return text
-    try:
-        filters.parse(query)
-    except ValidationError as bad:
-        for name, messages in bad.detail.items():
-            problems.append(Problem("query", "", f"{name}: {messages[0]}"))
-    return query.urlencode()
-
-
-def _fields(data: dict, problems: list[Problem]) -> dict:
-    keywords = data.get("keywords") or []
-    if isinstance(keywords, str):
-        keywords = [k.strip() for k in keywords.split(",")]
-    if not isinstance(keywords, list) or len(keywords) > MAX_KEYWORDS:
-        problems.append(Problem("keywords", "", f"expected at most {MAX_KEYWORDS} keywords"))
-        keywords = []
-    keywords = [_text(problems, "keywords", k, required=False, limit=100) for k in keywords]
-    licence = str(data.get("licence") or "")
-    if licence not in Licence.values:
-        problems.append(
-            Problem("licence", "", f"expected one of {', '.join(Licence.values)}; got {licence!r}")
-        )
-    doi = _text(problems, "doi", data.get("doi"), required=False, limit=200)
-    if doi and (why := doi_problem(doi)):
-        problems.append(Problem("doi", "", why))
-    return {
-        "title": _text(problems, "title", data.get("title"), required=True, limit=300),
-        "description": _text(
-            problems, "description", data.get("description"), required=True, limit=20000
-        ),
-        "authors": clean_authors(data.get("authors"), problems),
-        "licence": licence,
-        "how_to_cite": _text(
-            problems, "how_to_cite", data.get("how_to_cite"), required=False, limit=2000
-        ),
-        "funding": _text(problems, "funding", data.get("funding"), required=False, limit=5000),
-        "ethics": _text(problems, "ethics", data.get("ethics"), required=False, limit=5000),
-        "keywords": [k for k in dict.fromkeys(keywords) if k],
-        "doi": bare_doi(doi),
-        "query": clean_query(str(data.get("query") or ""), problems),
-    }
 
 
 def create_dataset(*, user, lab: Lab, data: dict, via: str = "web") -> Dataset:
@@ -130,7 +31,8 @@ def create_dataset(*, user, lab: Lab, data: dict, via: str = "web") -> Dataset:
     licence, how_to_cite, funding, ethics, keywords, doi, query. Refused names each bad field."""
     policy.require(user, Action.PUBLISH, lab)
     problems: list[Problem] = []
-    values = _fields(data, problems)
+    values = checks.cited_fields(data, problems)
+    values["query"] = checks.clean_query(str(data.get("query") or ""), problems)
     if problems:
         raise Refused(problems)
     with transaction.atomic():
@@ -148,14 +50,47 @@ def create_dataset(*, user, lab: Lab, data: dict, via: str = "web") -> Dataset:
     return dataset
 
 
+def update_dataset(*, user, dataset: Dataset, data: dict, via: str = "web") -> Dataset:
+    """Change what ``dataset`` cites (its lab's managers): the fields of ``CITED`` given in
+    ``data``; those left out keep their values, and the query cannot change. The dataset's
+    page and the versions frozen from now on show the edit; a frozen version keeps what it
+    was frozen with (``DatasetVersion.metadata``). Refused names each bad field."""
+    policy.require(user, Action.PUBLISH, dataset)
+    problems = [
+        Problem(name, "", f"cannot be changed; the fields that can are {', '.join(CITED)}")
+        for name in sorted(set(data) - set(CITED))
+    ]
+    before = dataclasses.asdict(dataset.cited)
+    values = checks.cited_fields({**before, **data}, problems)
+    if problems:
+        raise Refused(problems)
+    changed = [name for name in CITED if values[name] != before[name]]
+    if changed:
+        with transaction.atomic():
+            Dataset.objects.filter(pk=dataset.pk).update(**{n: values[n] for n in changed})
+            audit.record(
+                actor=user,
+                lab=dataset.lab,
+                action=AuditAction.DATASET_EDITED,
+                object_type="dataset",
+                object_id=dataset.public_id,
+                object_label=values["title"],
+                via=via,
+                details={"changed": changed, "before": {n: before[n] for n in changed}},
+            )
+    dataset.refresh_from_db()
+    return dataset
+
+
 def freeze(*, user, dataset: Dataset, via: str = "web") -> DatasetVersion:
     """The next version of ``dataset``: its query resolved now to exact trials and runs (those
     ``user`` reads), then its files queued for a worker."""
     policy.require(user, Action.PUBLISH, dataset)
     f = filters.parse(QueryDict(dataset.query))
     with transaction.atomic():
-        # Numbers are given under the dataset's row lock: two freezes never share one.
-        Dataset.objects.select_for_update().get(pk=dataset.pk)
+        # Numbers are given under the dataset's row lock: two freezes never share one, and
+        # what it cites is read as it is now, never from a page's older copy.
+        locked = Dataset.objects.select_for_update().get(pk=dataset.pk)
         results = list(
             queries.results_for(user, f)
             .select_related("run", "trial", "run__session__subject__lab")
@@ -173,6 +108,8 @@ def freeze(*, user, dataset: Dataset, via: str = "web") -> DatasetVersion:
             frozen_at=timezone.now(),
             frozen_by=user,
             code_version=", ".join(sorted({r.run.code_version for r in results})),
+            # What the dataset cites now: its files and page keep it through later edits.
+            metadata=dataclasses.asdict(locked.cited),
             build_status=BuildStatus.QUEUED,
             build_queued_at=timezone.now(),
         )

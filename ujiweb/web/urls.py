@@ -35,6 +35,7 @@ urlpatterns = [
     path("datasets/", datasets.dataset_list, name="datasets"),
     path("datasets/new/", datasets.dataset_new, name="dataset-new"),
     path("datasets/<uuid:dataset_id>/", datasets.dataset_detail, name="dataset"),
+    path("datasets/<uuid:dataset_id>/edit/", datasets.dataset_edit, name="dataset-edit"),
     path("datasets/<uuid:dataset_id>/freeze/", datasets.dataset_freeze, name="dataset-freeze"),
     path(
         "datasets/<uuid:dataset_id>/v<int:number>/", datasets.version_detail, name="dataset-version"

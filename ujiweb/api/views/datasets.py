@@ -1,4 +1,4 @@
-"""Datasets: list, create, freeze a version, versions, their files (built by a worker)."""
+"""Datasets: list, create, edit, freeze a version, versions, their files (built by a worker)."""
 
 from __future__ import annotations
 
@@ -45,6 +45,13 @@ class DatasetInput(serializers.Serializer):
     )
 
 
+class DatasetUpdate(DatasetInput):
+    """What the dataset cites (``PATCH``: a field left out keeps its value)."""
+
+    lab = None
+    query = None
+
+
 def dataset_body(dataset, user) -> dict:
     versions = list(selectors.versions_of_dataset(user, dataset))
     return {
@@ -75,9 +82,11 @@ def version_body(version, user) -> dict:
         "frozen_at": version.frozen_at.isoformat(),
         "query": version.query,
         "code_version": version.code_version,
-        "citation": citation_text(version.dataset, facts),
-        "doi": version.dataset.doi or None,
-        "licence": version.dataset.licence,
+        # What the version cited when it was frozen, not the dataset's later edits.
+        "title": version.cited.title,
+        "citation": citation_text(version.cited, facts),
+        "doi": version.cited.doi or None,
+        "licence": version.cited.licence,
         "contributing_labs": list(facts.labs),
         "counts": selectors.counts_of(version).as_dict(),
         "withdrawn": {
@@ -110,6 +119,17 @@ def version_body(version, user) -> dict:
         request={"application/json": DatasetInput},
         responses={201: OpenApiTypes.OBJECT},
     ),
+    partial_update=extend_schema(
+        summary="Edit what a dataset cites (the lab's managers); frozen versions keep theirs",
+        description="Any of title, description, authors, licence, how_to_cite, funding, "
+        "ethics, keywords and doi; the fields left out keep their values, the query and the "
+        "lab cannot change (422). The dataset and the versions frozen from now on show the "
+        "edit; every version frozen before keeps what it was frozen with, in its files "
+        "(datacite.json, CITATION.cff, README.txt, bids.zip) and on its page. The lab's "
+        "activity log records what changed.",
+        request={"application/json": DatasetUpdate},
+        responses={200: OpenApiTypes.OBJECT},
+    ),
 )
 class DatasetViewSet(ApiViewSet):
     """Citable datasets: a lab's cohort query with a title, authors, a licence and a
@@ -119,7 +139,7 @@ class DatasetViewSet(ApiViewSet):
     the OpenSim bundles and manifest.tsv with every file's size and SHA-256) are built by a
     worker: POST .../build/, poll .../versions/{number}/ until build.status is ready."""
 
-    http_method_names = ["get", "post", "head", "options"]
+    http_method_names = ["get", "post", "patch", "head", "options"]
     serializer_class = DatasetInput  # what OPTIONS describes
     query = {"list": FILTERS}
 
@@ -141,6 +161,13 @@ class DatasetViewSet(ApiViewSet):
         data = {k: v for k, v in request.data.items() if k != "lab"}
         dataset = services.create_dataset(user=request.user, lab=lab, data=data, via="api")
         return Response(dataset_body(dataset, request.user), status=status.HTTP_201_CREATED)
+
+    def partial_update(self, request, id):
+        dataset = selectors.dataset_by_id(request.user, id, Action.PUBLISH)
+        DatasetUpdate(data=request.data, partial=True).is_valid(raise_exception=True)
+        data = dict(request.data.items())
+        dataset = services.update_dataset(user=request.user, dataset=dataset, data=data, via="api")
+        return Response(dataset_body(dataset, request.user))
 
     @extend_schema(
         summary="Freeze the query into the next version (the lab's managers)",

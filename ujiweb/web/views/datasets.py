@@ -1,5 +1,5 @@
-"""Dataset pages: the datasets a user reads, a new dataset (managers), a dataset with its
-versions, and each version's landing page (citation, counts, plots, files)."""
+"""Dataset pages: the datasets a user reads, a new dataset and the edit of one (managers), a
+dataset with its versions, and each version's landing page (citation, counts, plots, files)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from ujiweb.datasets import downloads, files, selectors, services
 from ujiweb.datasets.formats import citation_text
 from ujiweb.labs import selectors as labs
 from ujiweb.problems import Refused
-from ujiweb.web.dataset_forms import DatasetForm
+from ujiweb.web.dataset_forms import CitedForm, DatasetForm
 from ujiweb.web.views.explore import plot_context
 
 
@@ -72,6 +72,29 @@ def dataset_detail(request, dataset_id):
     )
 
 
+@require_http_methods(["GET", "POST"])
+@login_required
+def dataset_edit(request, dataset_id):
+    """What the dataset cites, edited by its lab's managers; frozen versions keep theirs."""
+    dataset = selectors.dataset_by_id(request.user, dataset_id, Action.PUBLISH)
+    form = CitedForm(request.POST or None, initial=CitedForm.initial_of(dataset.cited))
+    if request.method == "POST" and form.is_valid():
+        try:
+            services.update_dataset(
+                user=request.user, dataset=dataset, data=form.service_data(), via="web"
+            )
+        except Refused as refused:
+            for p in refused.problems:
+                field = p.field.split(".")[0]
+                form.add_error(field if field in form.fields else None, p.message)
+        else:
+            messages.success(request, "Saved. Versions frozen before keep what they cited.")
+            return redirect("web:dataset", dataset.public_id)
+    status = 400 if form.errors else 200
+    context = {"form": form, "dataset": dataset}
+    return render(request, "web/dataset_edit.html", context, status=status)
+
+
 @require_POST
 @login_required
 def dataset_freeze(request, dataset_id):
@@ -104,7 +127,9 @@ def version_detail(request, dataset_id, number):
         {
             "dataset": dataset,
             "version": version,
-            "citation": citation_text(dataset, facts),
+            # What the version cited when it was frozen, not the dataset's later edits.
+            "cited": version.cited,
+            "citation": citation_text(version.cited, facts),
             "facts": facts,
             "counts": selectors.counts_of(version),
             "withdrawal": selectors.withdrawal_of(version),
