@@ -13,9 +13,11 @@ What a version holds (paths as in its ``manifest.tsv``)::
     bundles/<session>.zip          the OpenSim bundle of each session's pinned trials
     manifest.tsv                   every file above with its size (bytes) and SHA-256
 
-The exports read exactly the version's pinned trial results (never the sessions' newest
-runs). Nothing reads the clock: zip entries carry the day the version was frozen, JSON keys
-are sorted, rows come in the exports' order, and Parquet files hold no timestamp.
+The tables are written by the code of the API's CSV and Parquet exports
+(:mod:`ujiweb.cohort.batches`, :mod:`ujiweb.cohort.curves`), reading exactly the version's
+pinned trial results (never the sessions' newest runs). Nothing reads the clock: zip entries
+carry the day the version was frozen, JSON keys are sorted, rows come in the exports' order,
+and Parquet files hold no timestamp.
 """
 
 from __future__ import annotations
@@ -28,11 +30,12 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
 from kinematics import bids
 from kinematics.io import read_untrusted
+from ujiweb.cohort import batches, curves, exports
 from ujiweb.cohort import columns as cols
-from ujiweb.cohort import curves, exports, rows
 from ujiweb.cohort.columns import columns_dictionary
 from ujiweb.cohort.dictionary import records
 from ujiweb.cohort.filters import Filters
@@ -75,34 +78,36 @@ def describe(path: str) -> str:
 
 def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> list[str]:
     """Write every file of ``version`` into the empty ``folder``; returns their paths."""
-    dataset = version.dataset
+    cited = version.cited  # as frozen: a later edit of the dataset changes no file
     facts = selectors.facts_of(version)
     pinned = selectors.pinned_results(version)
     stamp = tuple(version.frozen_at.timetuple())[:6]
     query = f"dataset={version.public_id}"
     every = Filters()
 
-    def table(name: str, columns, blocks: Callable[[], Iterator[bytes]]) -> None:
+    def table(name: str, columns, found: Callable[[], Iterator[pa.RecordBatch]]) -> None:
+        # The API's CSV and Parquet writers, on the same record batches as its exports.
         with (folder / f"{name}.csv").open("wb") as out:
-            for part in exports.csv_stream(columns, blocks()):
+            for part in exports.csv_stream(columns, exports.csv_of_batches(found())):
                 out.write(part)
         with (folder / f"{name}.parquet").open("wb") as out:
-            for part in exports.parquet_stream(columns, blocks(), query=query, kind=name):
+            for part in exports.parquet_of_batches(columns, found(), query=query, kind=name):
                 out.write(part)
 
+    trials = batches.trial_table(None, every, pinned=pinned)
     progress(0.05, "Writing the summaries")
-    summaries = rows.summaries(None, every, pinned=pinned)
-    table("summaries", cols.TRIAL + cols.SUMMARY, lambda: exports.csv_rows(summaries))
+    spec = batches.summary_spec(every)
+    table("summaries", cols.TRIAL + cols.SUMMARY, lambda: batches.batches(spec, trials))
     progress(0.15, "Writing the event values")
-    events = rows.event_values(None, every, pinned=pinned)
-    table("event_values", cols.TRIAL + cols.EVENT_VALUE, lambda: exports.csv_rows(events))
+    events = batches.event_value_spec(every)
+    table("event_values", cols.TRIAL + cols.EVENT_VALUE, lambda: batches.batches(events, trials))
     progress(0.25, "Writing the curves")
     plan = curves.plan(None, every, start=None, end=None, points=CURVE_POINTS, pinned=pinned)
-    table("curves", cols.TRIAL + cols.CURVE, lambda: curves.csv_blocks(plan))
+    table("curves", cols.TRIAL + cols.CURVE, lambda: curves.record_batches(plan))
     (folder / "data_dictionary.json").write_bytes(formats.json_bytes(data_dictionary()))
     (folder / "angle_dictionary.json").write_bytes(formats.json_bytes(list(records())))
-    (folder / "datacite.json").write_bytes(formats.json_bytes(formats.datacite(dataset, facts)))
-    (folder / "CITATION.cff").write_bytes(formats.citation_cff(dataset, facts))
+    (folder / "datacite.json").write_bytes(formats.json_bytes(formats.datacite(cited, facts)))
+    (folder / "CITATION.cff").write_bytes(formats.citation_cff(cited, facts))
 
     progress(0.4, "Writing the OpenSim bundles")
     (folder / "bundles").mkdir()
@@ -122,7 +127,7 @@ def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> 
     paths = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
     listed = [*paths, "README.txt", "manifest.tsv"]
     files = [(p, describe(p)) for p in sorted(listed)]
-    (folder / "README.txt").write_bytes(formats.readme(dataset, facts, files))
+    (folder / "README.txt").write_bytes(formats.readme(cited, facts, files))
     entries = [(p, *digest_of(folder / p)) for p in sorted([*paths, "README.txt"])]
     (folder / "manifest.tsv").write_bytes(formats.manifest_tsv(entries))
     return sorted(listed)
@@ -151,7 +156,7 @@ def _by_run(version: DatasetVersion):
 
 def write_bids_tree(version: DatasetVersion, root: Path, facts: formats.Facts) -> list[Path]:
     """The version's Motion-BIDS tree in ``root``, one recording in memory at a time."""
-    dataset = version.dataset
+    cited = version.cited
     pins = list(selectors.live_pins(version))
     codes = _subject_codes(pins)
     participants, seen = [], set()
@@ -174,19 +179,19 @@ def write_bids_tree(version: DatasetVersion, root: Path, facts: formats.Facts) -
             )
         )
     info = bids.DatasetInfo(
-        name=dataset.title,
-        licence_spdx=dataset.licence,
+        name=cited.title,
+        licence_spdx=cited.licence,
         authors=tuple(
             bids.Author(a["name"], a.get("affiliation", ""), a.get("orcid", ""))
-            for a in dataset.authors
+            for a in cited.authors
         ),
-        how_to_acknowledge=formats.citation_text(dataset, facts),
+        how_to_acknowledge=formats.citation_text(cited, facts),
         code_version=version.code_version,
-        readme=dataset.description,
-        funding=tuple(line for line in dataset.funding.splitlines() if line.strip()),
-        ethics=tuple(line for line in dataset.ethics.splitlines() if line.strip()),
-        keywords=tuple(dataset.keywords),
-        doi=dataset.doi,
+        readme=cited.description,
+        funding=tuple(line for line in cited.funding.splitlines() if line.strip()),
+        ethics=tuple(line for line in cited.ethics.splitlines() if line.strip()),
+        keywords=tuple(cited.keywords),
+        doi=cited.doi,
         version=str(version.number),
         release_date=facts.issued,
         withdrawn_notice=facts.withdrawn,
