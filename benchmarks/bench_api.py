@@ -68,7 +68,7 @@ def configure(args, work: Path) -> str | None:
     if args.postgres:
         import psycopg
 
-        name = f"ujiweb_bench_{uuid.uuid4().hex[:8]}"
+        name = f"{getattr(args, 'prefix', None) or 'ujiweb_bench'}_{uuid.uuid4().hex[:8]}"
         with psycopg.connect(f"{args.postgres.rstrip('/')}/postgres", autocommit=True) as c:
             c.execute(f'CREATE DATABASE "{name}"')
         os.environ["DATABASE_URL"] = f"{args.postgres.rstrip('/')}/{name}"

@@ -54,10 +54,16 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--archives", type=int, default=1_000)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument(
+        "--prefix", default="ujiweb_bench", help="start of the fresh database's name"
+    )
+    p.add_argument(
         "--reuse",
         nargs=2,
         metavar=("DATABASE", "MEDIA"),
         help="measure again on a database and media folder an earlier run kept (not dropped)",
+    )
+    p.add_argument(
+        "--only", default="", help="measure only the requests whose label holds this text"
     )
     p.add_argument(
         "--keep",
@@ -269,7 +275,7 @@ def parquet_rows(tail: bytes) -> int:
     return pq.read_metadata(io.BytesIO(padded)).num_rows
 
 
-def measure(user, repeat: int) -> None:
+def measure(user, repeat: int, only: str = "") -> None:
     from django.test import Client
 
     client = Client(HTTP_HOST="127.0.0.1")
@@ -289,6 +295,8 @@ def measure(user, repeat: int) -> None:
     counts = client.get("/explore/counts.json?grasp_type=1,2,3,4").json()
     print(f"curves cover {counts['trials']:,} trials of {counts['subjects']:,} subjects")
     for label, url in runs:
+        if only not in label:
+            continue
         best = None
         for _ in range(repeat):
             got = fetch(client, url)
@@ -319,7 +327,7 @@ def main() -> None:
         from django.contrib.auth import get_user_model
 
         django.setup()
-        measure(get_user_model().objects.get(username="bench"), args.repeat)
+        measure(get_user_model().objects.get(username="bench"), args.repeat, args.only)
         return
     work = Path(tempfile.mkdtemp(prefix="bench-cohort-"))
     name = None
@@ -327,7 +335,7 @@ def main() -> None:
         name = configure(args, work)
         user, own, trial, result = template(work)
         populate(user, own, trial, result, args.trials, args.archives)
-        measure(user, args.repeat)
+        measure(user, args.repeat, args.only)
     finally:
         from django.db import connections
 

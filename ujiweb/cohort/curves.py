@@ -3,7 +3,10 @@
 
 Instant ``k`` lies at frame position ``start + k / (points - 1) * (end - start)``; its value
 is the linear interpolation of the two captured frames around it, and missing (NaN) when one
-of them is: nothing is invented across a gap. ``percent`` runs from 0 to 100.
+of them is: nothing is invented across a gap (:func:`ujiweb.processing.curves.resample`).
+``percent`` runs from 0 to 100. Curves over whole captures at the stored number of instants
+(101) are read from the results' stored curves in one query per block of trials; any other
+curves from each result's angle archive.
 
 A trial without the ``start`` or ``end`` event, or whose end is not after its start, is left
 out and counted (``left_out``), never dropped silently. Aggregates average each subject's
@@ -28,7 +31,9 @@ from ujiweb.cohort import columns as cols
 from ujiweb.cohort.aggregates import _plain
 from ujiweb.cohort.filters import Filters
 from ujiweb.events.models import TrialEvent
+from ujiweb.processing import curves as result_curves
 from ujiweb.processing import formats
+from ujiweb.processing.curves import resample
 
 MAX_POINTS = 1001
 #: Trials per record batch of the CSV and Parquet exports (about 25,000 rows of 5 angles).
@@ -47,21 +52,6 @@ class Plan:
     @property
     def count(self) -> int:
         return len(self.rows) * len(self.angles) * self.points
-
-
-def resample(frames: np.ndarray, values: np.ndarray, start: float, end: float, points: int):
-    """``values`` (n_frames, k) at ``points`` instants from frame number ``start`` to ``end``
-    -> (points, k), NaN where a neighbouring frame is missing."""
-    first = int(frames[0])
-    position = np.linspace(start - first, end - first, points)
-    n = values.shape[0]
-    lo = np.clip(np.floor(position).astype(np.int64), 0, n - 1)
-    hi = np.minimum(lo + 1, n - 1)
-    w = (position - lo)[:, None]
-    below, above = values[lo], values[hi]
-    mixed = below * (1.0 - w) + above * w
-    # On a frame exactly, its own value: the neighbour's weight is 0, even if it is NaN.
-    return np.where(w == 0.0, below, mixed)
 
 
 def plan(user, f: Filters, *, start: str | None, end: str | None, points: int, pinned=None) -> Plan:
@@ -97,8 +87,20 @@ def plan(user, f: Filters, *, start: str | None, end: str | None, points: int, p
     return Plan(kept, left_out, names, points)
 
 
+def curves_of(p: Plan, rows: list[dict]) -> list[np.ndarray]:
+    """(points, len(angles)) of each of ``rows`` (of the plan ``p``): the stored curves over
+    whole captures when they serve, else computed from each angle archive."""
+    if p.points == result_curves.POINTS and all(
+        r["_start"] is None and r["_end"] is None for r in rows
+    ):
+        found = result_curves.whole_capture_curves([(r["pk"], r["_file"]) for r in rows], p.angles)
+        return [found[r["pk"]] for r in rows]
+    return [trial_curves(r, p.angles, p.points) for r in rows]
+
+
 def trial_curves(row: dict, names: tuple[str, ...], points: int) -> np.ndarray:
-    """(points, len(names)) of one planned trial; an angle the result lacks is all NaN."""
+    """(points, len(names)) of one planned trial from its angle archive; an angle the result
+    lacks is all NaN."""
     with default_storage.open(row["_file"], "rb") as fh:
         stored, frames, table = formats.read_angle_values(fh.read())
     position = {n: i for i, n in enumerate(stored)}
@@ -124,10 +126,10 @@ def iter_rows(p: Plan, offset: int = 0, limit: int | None = None) -> Iterator[di
     end = p.count if limit is None else min(p.count, offset + limit)
     pct = percents(p.points)
     group = {a: cols_group(a) for a in p.angles}
-    for t in range(offset // per_trial, -(-end // per_trial)):
+    first, last = offset // per_trial, -(-end // per_trial)
+    for t, curves in zip(range(first, last), curves_of(p, p.rows[first:last]), strict=True):
         row = p.rows[t]
         meta = {c.name: row[f"c_{c.name}"] for c in cols.TRIAL}
-        curves = trial_curves(row, p.angles, p.points)
         for j, name in enumerate(p.angles):
             for k in range(p.points):
                 i = t * per_trial + j * p.points + k
@@ -168,7 +170,7 @@ def record_batches(p: Plan, per_batch: int = TRIALS_PER_BATCH) -> Iterator[pa.Re
         }
         index = pa.array(np.repeat(np.arange(len(chunk)), k * n))
         # (points, angles) per trial -> angle-major rows.
-        values = np.concatenate([trial_curves(r, p.angles, n).T.ravel() for r in chunk])
+        values = np.concatenate([c.T.ravel() for c in curves_of(p, chunk)])
         own = {
             "angle": pa.concat_arrays([angle] * len(chunk)),
             "group": pa.concat_arrays([group] * len(chunk)),
@@ -187,12 +189,17 @@ def csv_blocks(p: Plan) -> Iterator[bytes]:
     return exports.csv_of_batches(record_batches(p))
 
 
+def _each_curve(p: Plan, per_block: int = 500) -> Iterator[tuple[dict, np.ndarray]]:
+    for start in range(0, len(p.rows), per_block):
+        chunk = p.rows[start : start + per_block]
+        yield from zip(chunk, curves_of(p, chunk), strict=True)
+
+
 def aggregate(p: Plan, group_by: tuple[str, ...]) -> list[dict]:
     """Mean, SD and n of subjects per group, angle and percent (subjects weigh equally)."""
     sums: dict[tuple, np.ndarray] = {}
     counts: dict[tuple, np.ndarray] = {}
-    for row in p.rows:
-        curves = trial_curves(row, p.angles, p.points)
+    for row, curves in _each_curve(p):
         key = (tuple(row[f"c_{g}"] for g in group_by), row["c_subject_id"])
         valid = ~np.isnan(curves)
         sums[key] = sums.get(key, 0) + np.where(valid, curves, 0.0)

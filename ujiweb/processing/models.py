@@ -138,6 +138,12 @@ class TrialResult(models.Model):
     qc = models.JSONField(default=dict, blank=True)
     # The trial's quality verdict; its reasons and flagged frames are in qc["quality"].
     verdict = models.CharField(max_length=8, choices=Verdict.choices, blank=True)
+    curve_points = models.PositiveSmallIntegerField(
+        null=True,
+        blank=True,
+        help_text="Samples of its stored whole-capture curves (ResultCurve); empty until "
+        "they are stored.",
+    )
 
     class Meta:
         ordering = ["run", "trial__position"]
@@ -202,3 +208,25 @@ class AngleSummary(models.Model):
 
     def __str__(self) -> str:
         return f"{self.angle}: {self.minimum}..{self.maximum}"
+
+
+class ResultCurve(models.Model):
+    """One angle of one trial result resampled over the whole capture (from its first to its
+    last frame) to ``TrialResult.curve_points`` instants, in degrees: what a cohort curves
+    request over whole captures reads instead of the angle archive
+    (:mod:`ujiweb.processing.curves`). ``values``: float64, little-endian, NaN where a
+    neighbouring frame is missing. An angle the archive lacks has no row."""
+
+    trial_result = models.ForeignKey(TrialResult, on_delete=models.CASCADE, related_name="curves")
+    angle = models.CharField(max_length=64)
+    values = models.BinaryField()
+
+    class Meta:
+        constraints = [
+            models.UniqueConstraint(
+                fields=["trial_result", "angle"], name="resultcurve_one_per_angle"
+            ),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.angle} of {self.trial_result_id}"

@@ -31,7 +31,7 @@ from kinematics import pipeline
 from kinematics.capture import Capture
 from kinematics.io import read_untrusted
 from ujiweb.labs.models import Lab
-from ujiweb.processing import formats, limits, worker
+from ujiweb.processing import curves, formats, limits, worker
 from ujiweb.processing.models import ProcessingRun
 from ujiweb.processing.worker import Claim, NewFile, TrialOutput
 from ujiweb.studies import files
@@ -256,7 +256,8 @@ def _trial_output(
     """Store one trial's files (the angle archive, CSV, motion, markers) and summarise it."""
     folder = f"{attempt_folder}/{trial.public_id}"
     npz = out_dir / f"{task.name}_angles.npz"
-    npz.write_bytes(formats.angle_table_bytes(task))
+    archive = formats.angle_table_bytes(task)
+    npz.write_bytes(archive)
     table = task.angles
     return TrialOutput(
         trial_id=trial.pk,
@@ -272,6 +273,8 @@ def _trial_output(
         summaries=formats.summaries(
             table.names, table.frames, table.values, table.filled, trial.event_frame
         ),
+        # From the archive as stored, as a cohort request reading it would compute them.
+        curves=curves.archive_curves(archive),
     )
 
 

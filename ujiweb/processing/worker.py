@@ -29,12 +29,20 @@ import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from django.conf import settings
 from django.db import transaction
 from django.db.models import F, Q
 from django.utils import timezone
 
-from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
+from ujiweb.processing import curves
+from ujiweb.processing.models import (
+    AngleSummary,
+    ProcessingRun,
+    ResultCurve,
+    RunStatus,
+    TrialResult,
+)
 from ujiweb.processing.version import code_version
 from ujiweb.studies.models import StoredFile
 
@@ -210,6 +218,8 @@ class TrialOutput:
     trc: NewFile | None
     qc: dict
     summaries: Sequence[dict]  # AngleSummary fields
+    # The angle names and their whole-capture curves (curves.POINTS, k), when computed.
+    curves: tuple[tuple[str, ...], np.ndarray] | None = None
 
 
 def record_success(
@@ -252,6 +262,7 @@ def record_success(
 
         run.trial_results.all().delete()
         summaries: list[AngleSummary] = []
+        stored_curves: list[ResultCurve] = []
         for out in outputs:
             result = TrialResult.objects.create(
                 run=run,
@@ -266,9 +277,13 @@ def record_success(
                 trc=stored(out.trc),
                 qc=out.qc,
                 verdict=(out.qc.get("quality") or {}).get("verdict", ""),
+                curve_points=None if out.curves is None else curves.POINTS,
             )
             summaries += [AngleSummary(trial_result=result, **row) for row in out.summaries]
+            if out.curves is not None:
+                stored_curves += curves.curve_rows(result.pk, *out.curves)
         AngleSummary.objects.bulk_create(summaries)
+        ResultCurve.objects.bulk_create(stored_curves)
         run.report = stored(report)
         run.model_file = stored(model)
         run.status = RunStatus.SUCCEEDED

@@ -86,7 +86,6 @@ class EventValueViewSet(ApiViewSet):
         wanted = tuple(self.params().words("event") or ())
         columns = cols.TRIAL + cols.EVENT_VALUE
         if request.accepted_renderer.format in ("csv", "parquet"):
-            spec = batches.event_value_spec(f, wanted)
-            found = batches.batches(spec, batches.trial_table(request.user, f))
+            found = (batches.event_value_spec(f, wanted), batches.trial_table(request.user, f))
             return table_response(request, columns, found, "event_values", "event-values")
         return json_page(self, rows.event_values(request.user, f, wanted))

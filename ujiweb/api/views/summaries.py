@@ -12,7 +12,7 @@ from rest_framework.renderers import BaseRenderer, JSONRenderer
 from rest_framework.response import Response
 
 from ujiweb.api.views.common import ApiViewSet, CSVRenderer
-from ujiweb.cohort import aggregates, batches, exports, filters, rows
+from ujiweb.cohort import aggregates, batches, csv_text, exports, filters, rows
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort.columns import columns_dictionary
 from ujiweb.cohort.dictionary import ANGLES_URL
@@ -52,9 +52,9 @@ STATISTIC = OpenApiParameter(
 
 
 def table_response(request, columns, found, name: str, kind: str):
-    """Every row streamed as CSV or Parquet, as the request asked. ``found``: Arrow record
-    batches of ``columns`` (:mod:`ujiweb.cohort.batches`), or a :class:`rows.Rows`
-    statement."""
+    """Every row streamed as CSV or Parquet, as the request asked. ``found``: the
+    :class:`batches.Spec` of the rows of ``columns`` and its :func:`batches.trial_table`,
+    or a :class:`rows.Rows` statement."""
     query = request.GET.urlencode()
     parquet = request.accepted_renderer.format == "parquet"
     if isinstance(found, rows.Rows):
@@ -64,9 +64,12 @@ def table_response(request, columns, found, name: str, kind: str):
         else:
             body = exports.csv_stream(columns, blocks)
     elif parquet:
-        body = exports.parquet_of_batches(columns, found, query=query, kind=kind)
+        spec, trials = found
+        body = exports.parquet_of_batches(
+            columns, batches.batches(spec, trials), query=query, kind=kind
+        )
     else:
-        body = exports.csv_stream(columns, exports.csv_of_batches(found))
+        body = exports.csv_stream(columns, csv_text.csv_blocks(*found))
     if parquet:
         response = StreamingHttpResponse(body, content_type=ParquetRenderer.media_type)
         filename = f"{name}.parquet"
@@ -106,8 +109,7 @@ class SummaryViewSet(ApiViewSet):
         f = filters.parse(request.query_params)
         columns = cols.TRIAL + cols.SUMMARY
         if request.accepted_renderer.format in ("csv", "parquet"):
-            spec = batches.summary_spec(f)
-            found = batches.batches(spec, batches.trial_table(request.user, f))
+            found = (batches.summary_spec(f), batches.trial_table(request.user, f))
             return table_response(request, columns, found, "summaries", "summaries")
         return json_page(self, rows.summaries(request.user, f))
 

@@ -1,0 +1,113 @@
+"""The CSV that PostgreSQL prints (``csv_text``) holds the values of the Arrow path (the
+record batches written by pyarrow, what the Parquet export and SQLite use), row for row,
+however the trials are cut into blocks."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+import pytest
+from django.http import QueryDict
+
+from ujiweb.cohort import batches, csv_text, exports, filters
+from ujiweb.cohort import columns as cols
+from ujiweb.events import services as events
+from ujiweb.processing.models import AngleSummary
+
+pytestmark = pytest.mark.django_db
+
+
+def parsed(text: bytes, columns) -> pa.Table:
+    return pa_csv.read_csv(
+        io.BytesIO(text),
+        read_options=pa_csv.ReadOptions(column_names=[c.name for c in columns]),
+        convert_options=pa_csv.ConvertOptions(
+            column_types=exports.arrow_schema(columns), strings_can_be_null=True
+        ),
+    )
+
+
+def both_paths(spec, trials, per_block: int) -> tuple[bytes, bytes]:
+    printed = b"".join(csv_text.csv_blocks(spec, trials, per_block))
+    arrow = b"".join(exports.csv_of_batches(batches.batches(spec, trials, per_block)))
+    return printed, arrow
+
+
+def assert_same_values(printed: bytes, arrow: bytes, columns) -> None:
+    a, b = parsed(printed, columns), parsed(arrow, columns)
+    assert a.num_rows == b.num_rows > 0
+    for c in columns:
+        x, y = a.column(c.name).to_pylist(), b.column(c.name).to_pylist()
+        if c.type == "number":
+            assert np.array_equal(np.array(x, float), np.array(y, float), equal_nan=True), c.name
+        else:
+            assert x == y, c.name
+
+
+@pytest.mark.parametrize("per_block", [1, 2, 500])
+@pytest.mark.parametrize("query", ["", "angle=mcp2_flexion,cmc1_abduction", "group=thumb&sex=male"])
+def test_the_databases_summaries_csv_holds_the_values_of_the_arrow_path(
+    cohort, per_block, query
+):
+    f = filters.parse(QueryDict(query))
+    trials = batches.trial_table(cohort["alice"], f)
+    printed, arrow = both_paths(batches.summary_spec(f), trials, per_block)
+    assert_same_values(printed, arrow, cols.TRIAL + cols.SUMMARY)
+    assert printed == arrow
+
+
+def test_numbers_of_every_magnitude_are_printed_as_pyarrow_prints_them(cohort):
+    result = cohort["sessions"][0].trials.first().results.get()
+    rng = np.random.default_rng(7)
+    values = [3e-05, -1.5e-06, 1e-06, 9.99e-07, 2.5e-07, 1e-300, 5e-324, 0.1 + 0.2, -0.0]
+    values += [1e-4, 123456789.123, 9999999999.5, 180.0, -179.9999]
+    values += (rng.uniform(-9, 9, 40) * 10.0 ** rng.integers(-12, 9, 40)).tolist()
+    rows = list(AngleSummary.objects.filter(trial_result=result).order_by("id")[: len(values)])
+    for row, v in zip(rows, values, strict=True):
+        row.mean, row.sd = v, None
+    AngleSummary.objects.bulk_update(rows, ["mean", "sd"])
+    f = filters.parse(QueryDict("subject_code=A1"))
+    trials = batches.trial_table(cohort["alice"], f)
+    printed, arrow = both_paths(batches.summary_spec(f), trials, 10)
+    assert_same_values(printed, arrow, cols.TRIAL + cols.SUMMARY)
+    assert printed == arrow
+    table = parsed(printed, cols.TRIAL + cols.SUMMARY).to_pylist()
+    means = [r["mean"] for r in table if r["trial_id"] == str(result.trial.public_id)]
+    assert means[: len(values)] == values
+
+
+def test_text_with_quotes_commas_and_line_ends_is_quoted_as_pyarrow_does(cohort):
+    session = cohort["sessions"][0]
+    session.protocol = 'SHAP, "short"\nform'
+    session.save(update_fields=["protocol"])
+    trial = session.trials.first()
+    trial.object_name = ""
+    trial.save(update_fields=["object_name"])
+    f = filters.parse(QueryDict("subject_code=A1&angle=mcp2_flexion"))
+    trials = batches.trial_table(cohort["alice"], f)
+    printed, arrow = both_paths(batches.summary_spec(f), trials, 2)
+    assert printed == arrow
+    assert b'"SHAP, ""short""\nform"' in printed
+
+
+@pytest.mark.parametrize("per_block", [1, 500])
+def test_the_databases_event_values_csv_holds_the_values_of_the_arrow_path(cohort, per_block):
+    alice = cohort["alice"]
+    for i, trial in enumerate(cohort["sessions"][0].trials.order_by("position")):
+        events.set_events(user=alice, trial=trial, events={"onset": 10 + i, "release": 50})
+    for name in ("", "onset"):
+        f = filters.parse(QueryDict("angle=mcp2_flexion,pip3_flexion"))
+        trials = batches.trial_table(alice, f)
+        spec = batches.event_value_spec(f, (name,) if name else ())
+        printed, arrow = both_paths(spec, trials, per_block)
+        assert_same_values(printed, arrow, cols.TRIAL + cols.EVENT_VALUE)
+        assert printed == arrow
+
+
+def test_a_filter_that_matches_nothing_prints_nothing(cohort):
+    f = filters.parse(QueryDict("sex=male&grasp_type=33"))
+    trials = batches.trial_table(cohort["alice"], f)
+    assert list(csv_text.csv_blocks(batches.summary_spec(f), trials)) == []
