@@ -212,12 +212,34 @@ def populate(user, own, trial, result, n: int, n_archives: int) -> None:
                                 p97 + shift,
                             )
                         copy.write_row((r.pk, a, g, lo, hi, mean, rom, sd, p2, p97, nv, nf))
+        copy_curves(result, results)
+        with connection.cursor() as cursor:
             cursor.execute("ANALYZE")
     total = AngleSummary.objects.count()
     print(
         f"{len(trials):,} trials ({total:,} summary rows) in {len(sessions):,} sessions of three "
         f"labs, {n_archives:,} angle archives, added in {time.perf_counter() - t0:.0f} s"
     )
+
+
+def copy_curves(result, results) -> None:
+    """Every result gets the whole-capture curves of the template (their archives are copies
+    of its archive), as a finished run stores them."""
+    from django.db import connection
+
+    from ujiweb.processing import curves
+    from ujiweb.processing.models import ResultCurve, TrialResult
+
+    rows = list(ResultCurve.objects.filter(trial_result=result).values_list("angle", "values"))
+    with connection.cursor() as cursor:
+        raw = cursor.cursor
+        sql = "COPY processing_resultcurve (trial_result_id, angle, values) FROM STDIN"
+        with raw.copy(sql) as copy:
+            for r in results:
+                if r.pk != result.pk:
+                    for angle, values in rows:
+                        copy.write_row((r.pk, angle, bytes(values)))
+    TrialResult.objects.update(curve_points=curves.POINTS)
 
 
 def database_cpu() -> float:

@@ -25,8 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numpy as np
 import psycopg
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.csv as pa_csv
 from django.db import connection
 
@@ -39,18 +41,40 @@ TRIALS_PER_BLOCK = batches.TRIALS_PER_BATCH
 _END = "\x00"
 
 
-def trial_prefixes(trials: pa.Table) -> list[bytes]:
-    """The CSV text of each trial's ``columns.TRIAL`` columns, followed by a comma."""
-    if trials.num_rows == 0:
+def row_texts(table: pa.Table) -> list[bytes]:
+    """The CSV text of each row of ``table`` as pyarrow prints it, followed by a comma."""
+    if table.num_rows == 0:
         return []
     sink = pa.BufferOutputStream()
-    table = trials.select([c.name for c in cols.TRIAL])
     pa_csv.write_csv(table, sink, pa_csv.WriteOptions(include_header=False, eol=_END))
-    text = sink.getvalue().to_pybytes()
-    found = text.split(_END.encode())[:-1]
-    if len(found) != trials.num_rows:
-        raise ValueError("a trial column holds a NUL character: no CSV line can hold it")
+    found = sink.getvalue().to_pybytes().split(_END.encode())[:-1]
+    if len(found) != table.num_rows:
+        raise ValueError("a text value holds a NUL character: no CSV line can hold it")
     return [line + b"," for line in found]
+
+
+def trial_prefixes(trials: pa.Table) -> list[bytes]:
+    """The CSV text of each trial's ``columns.TRIAL`` columns, followed by a comma."""
+    return row_texts(trials.select([c.name for c in cols.TRIAL]))
+
+
+def repeated_lines(prefixes: list[bytes], middle: list[bytes], last: pa.Array) -> bytes:
+    """CSV lines of each prefix in turn followed by each of ``middle`` in turn and a field of
+    ``last`` (``len(prefixes) * len(middle)`` values, printed by pyarrow; null: empty): the
+    text of a table whose first columns repeat each trial's values over its rows and whose
+    next ones repeat the same rows for every trial (the curves' angle and percent)."""
+    n, m = len(middle), len(prefixes)
+    text = pc.binary_join_element_wise(
+        pa.array(prefixes, pa.binary()).take(pa.array(np.repeat(np.arange(m), n))),
+        pa.array(middle, pa.binary()).take(pa.array(np.tile(np.arange(n), m))),
+        pc.cast(last, pa.string()).cast(pa.binary()).fill_null(b""),
+        pa.scalar(b"\n", pa.binary()),
+        b"",
+    )
+    # The lines lie end to end in the array's data buffer: that buffer is the text.
+    offsets = np.frombuffer(text.buffers()[1], dtype=np.int32)
+    start, end = offsets[text.offset], offsets[text.offset + len(text)]
+    return text.buffers()[2][start:end].to_pybytes()
 
 
 def _number(x: str) -> str:

@@ -26,7 +26,7 @@ from django.core.files.storage import default_storage
 from django.db import models
 
 from kinematics import angles
-from ujiweb.cohort import batches, exports, queries
+from ujiweb.cohort import batches, csv_text, exports, queries
 from ujiweb.cohort import columns as cols
 from ujiweb.cohort.aggregates import _plain
 from ujiweb.cohort.filters import Filters
@@ -150,6 +150,36 @@ def cols_group(name: str) -> str:
     return entry.group if entry else ""
 
 
+def _one_trial(p: Plan) -> pa.Table:
+    """The angle, group, units and percent columns of one trial's rows (every trial repeats
+    them)."""
+    k, n = len(p.angles), p.points
+    return pa.table(
+        {
+            "angle": pa.array([a for a in p.angles for _ in range(n)], pa.string()),
+            "group": pa.array([cols_group(a) for a in p.angles for _ in range(n)], pa.string()),
+            "units": pa.array(["deg"] * (k * n), pa.string()),
+            "percent": pa.array(np.tile(percents(n), k)),
+        }
+    )
+
+
+def _chunks(p: Plan, per_batch: int) -> Iterator[tuple[pa.Table, pa.Array]]:
+    """Per ``per_batch`` trials: their ``columns.TRIAL`` columns and their values, in rows'
+    order (by trial, then angle, then percent)."""
+    for start in range(0, len(p.rows), per_batch):
+        chunk = p.rows[start : start + per_batch]
+        trials = pa.table(
+            {
+                c.name: batches.arrow_array([r[f"c_{c.name}"] for r in chunk], c.type)
+                for c in cols.TRIAL
+            }
+        )
+        # (points, angles) per trial -> angle-major rows.
+        values = np.concatenate([c.T.ravel() for c in curves_of(p, chunk)])
+        yield trials, pa.array(values, mask=np.isnan(values))
+
+
 def record_batches(p: Plan, per_batch: int = TRIALS_PER_BATCH) -> Iterator[pa.RecordBatch]:
     """Record batches of ``columns.TRIAL + CURVE``, ``per_batch`` trials each, in the order of
     the rows of :func:`iter_rows`: by trial, then angle, then percent."""
@@ -157,36 +187,30 @@ def record_batches(p: Plan, per_batch: int = TRIALS_PER_BATCH) -> Iterator[pa.Re
     k, n = len(p.angles), p.points
     if k == 0:
         return
-    # One trial's angle, group, units and percent columns; every trial repeats them.
-    angle = pa.array([a for a in p.angles for _ in range(n)], pa.string())
-    group = pa.array([cols_group(a) for a in p.angles for _ in range(n)], pa.string())
-    units = pa.array(["deg"] * (k * n), pa.string())
-    percent = pa.array(np.tile(percents(n), k))
-    for start in range(0, len(p.rows), per_batch):
-        chunk = p.rows[start : start + per_batch]
-        trials = {
-            c.name: batches.arrow_array([r[f"c_{c.name}"] for r in chunk], c.type)
-            for c in cols.TRIAL
-        }
-        index = pa.array(np.repeat(np.arange(len(chunk)), k * n))
-        # (points, angles) per trial -> angle-major rows.
-        values = np.concatenate([c.T.ravel() for c in curves_of(p, chunk)])
+    one = _one_trial(p)
+    for trials, values in _chunks(p, per_batch):
+        index = pa.array(np.repeat(np.arange(trials.num_rows), k * n))
         own = {
-            "angle": pa.concat_arrays([angle] * len(chunk)),
-            "group": pa.concat_arrays([group] * len(chunk)),
-            "units": pa.concat_arrays([units] * len(chunk)),
-            "percent": pa.concat_arrays([percent] * len(chunk)),
-            "value": pa.array(values, mask=np.isnan(values)),
+            name: pa.concat_arrays(one.column(name).chunks * trials.num_rows)
+            for name in one.column_names
         }
+        own["value"] = values
         yield pa.RecordBatch.from_arrays(
-            [trials[c.name].take(index) for c in cols.TRIAL] + [own[c.name] for c in cols.CURVE],
+            [trials.column(c.name).take(index).combine_chunks() for c in cols.TRIAL]
+            + [own[c.name] for c in cols.CURVE],
             schema=schema,
         )
 
 
-def csv_blocks(p: Plan) -> Iterator[bytes]:
-    """The CSV text (no header) of every row, a batch of trials at a time."""
-    return exports.csv_of_batches(record_batches(p))
+def csv_blocks(p: Plan, per_batch: int = TRIALS_PER_BATCH) -> Iterator[bytes]:
+    """The CSV text (no header) of every row, a batch of trials at a time: the text pyarrow
+    writes of :func:`record_batches`, with each trial's columns printed once per trial and
+    one trial's angle and percent columns once (:func:`csv_text.repeated_lines`)."""
+    if not p.angles:
+        return
+    middle = csv_text.row_texts(_one_trial(p))
+    for trials, values in _chunks(p, per_batch):
+        yield csv_text.repeated_lines(csv_text.trial_prefixes(trials), middle, values)
 
 
 def _each_curve(p: Plan, per_block: int = 500) -> Iterator[tuple[dict, np.ndarray]]:

@@ -12,10 +12,10 @@ import pyarrow.csv as pa_csv
 import pytest
 from django.http import QueryDict
 
-from ujiweb.cohort import batches, csv_text, exports, filters
+from ujiweb.cohort import batches, csv_text, curves, exports, filters
 from ujiweb.cohort import columns as cols
 from ujiweb.events import services as events
-from ujiweb.processing.models import AngleSummary
+from ujiweb.processing.models import AngleSummary, ResultCurve
 
 pytestmark = pytest.mark.django_db
 
@@ -111,3 +111,21 @@ def test_a_filter_that_matches_nothing_prints_nothing(cohort):
     f = filters.parse(QueryDict("sex=male&grasp_type=33"))
     trials = batches.trial_table(cohort["alice"], f)
     assert list(csv_text.csv_blocks(batches.summary_spec(f), trials)) == []
+
+
+@pytest.mark.parametrize("points", [7, 101])
+def test_the_curves_csv_is_the_text_pyarrow_writes_of_their_record_batches(cohort, points):
+    # Missing and tiny values in a stored curve (what 101 instants read).
+    row = ResultCurve.objects.filter(angle="mcp2_flexion").order_by("pk").first()
+    values = np.frombuffer(row.values, dtype="<f8").copy()
+    values[3:6], values[7], values[8] = np.nan, 2.5e-7, -3e-5
+    row.values = values.tobytes()
+    row.save()
+    f = filters.parse(QueryDict("angle=mcp2_flexion,cmc1_abduction,pip5_flexion"))
+    plan = curves.plan(cohort["alice"], f, start=None, end=None, points=points)
+    printed = b"".join(curves.csv_blocks(plan, per_batch=2))
+    arrow = b"".join(exports.csv_of_batches(curves.record_batches(plan, per_batch=3)))
+    assert printed == arrow
+    assert printed.count(b"\n") == plan.count > 0
+    if points == 101:
+        assert b",,\n" not in printed and b",\n" in printed and b"2.5e-7" in printed

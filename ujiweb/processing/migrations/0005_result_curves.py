@@ -15,7 +15,8 @@ class Migration(migrations.Migration):
             name="curve_points",
             field=models.PositiveSmallIntegerField(
                 blank=True,
-                help_text="Samples of its stored whole-capture curves (ResultCurve); empty until they are stored.",
+                help_text="Samples of its stored whole-capture curves (ResultCurve); empty until "
+                "they are stored.",
                 null=True,
             ),
         ),
