@@ -27,6 +27,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import psycopg
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pa_csv
@@ -91,13 +92,25 @@ def _as_text(expression: str, type_: str) -> str:
     """SQL of ``expression`` as one CSV field: empty when NULL, text quoted (so that an empty
     text stays apart from a missing value), numbers as PostgreSQL prints them (the shortest
     text that reads back as the same float64), days as YYYY-MM-DD."""
+    return f"COALESCE({_text_or_null(expression, type_)}, '')"
+
+
+def _text_or_null(expression: str, type_: str) -> str:
+    """:func:`_as_text`, NULL when ``expression`` is (``concat`` prints it as nothing)."""
     if type_ == "string":
-        text = f"""'"' || replace({expression}, '"', '""') || '"'"""
-    elif type_ == "date":
-        text = f"to_char({expression}, 'YYYY-MM-DD')"
-    else:
-        text = f"({expression})::text"
-    return f"COALESCE({text}, '')"
+        return f"""'"' || replace({expression}, '"', '""') || '"'"""
+    if type_ == "date":
+        return f"to_char({expression}, 'YYYY-MM-DD')"
+    if type_ in ("number", "integer"):
+        return expression  # concat prints numbers with their own output function
+    return f"({expression})::text"
+
+
+def csv_line(fields: Sequence[str]) -> str:
+    """SQL of one CSV line of the SQL ``fields`` (each text, or NULL for an empty field):
+    one ``concat`` per line, which prints a NULL as nothing (cheaper for the database than a
+    COALESCE and a text join per field)."""
+    return "concat(" + ", ',', ".join(fields) + ")"
 
 
 def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Table:
@@ -105,30 +118,39 @@ def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Tabl
 
     On PostgreSQL the database joins the rows into one CSV text (``string_agg``) that pyarrow
     parses: one value crosses to Python instead of a message per row, and no Python object is
-    made per value. Elsewhere an ordinary cursor reads them.
+    made per value; it arrives as bytes (a binary result), never decoded into Python text.
+    Elsewhere an ordinary cursor reads them.
     """
     names = [name for name, _ in columns]
     types = {name: getattr(pa, cols.TYPES[t])() for name, t in columns}
-    with connection.cursor() as cursor:
-        if connection.vendor != "postgresql":
+    if connection.vendor != "postgresql":
+        with connection.cursor() as cursor:
             cursor.execute(sql, params)
             found = cursor.fetchall()
-            values = list(zip(*found, strict=True)) if found else [()] * len(names)
-            return pa.table(
-                {n: arrow_array(list(v), t) for (n, t), v in zip(columns, values, strict=True)}
-            )
-        fields = ", ".join(_as_text(f'q."{name}"', t) for name, t in columns)
-        cursor.execute(
-            f"SELECT string_agg(concat_ws(',', {fields}), E'\\n') FROM ({sql}) q", params
+        values = list(zip(*found, strict=True)) if found else [()] * len(names)
+        return pa.table(
+            {n: arrow_array(list(v), t) for (n, t), v in zip(columns, values, strict=True)}
         )
-        text = cursor.fetchone()[0]
+    line = csv_line([_text_or_null(f'q."{name}"', t) for name, t in columns])
+    text = _fetch_bytes(
+        f"SELECT convert_to(string_agg({line}, E'\\n'), 'UTF8') FROM ({sql}) q", params
+    )
     if not text:
         return pa.table({n: pa.array([], types[n]) for n in names})
     return pa_csv.read_csv(
-        io.BytesIO(text.encode()),
+        io.BytesIO(text),
         read_options=pa_csv.ReadOptions(column_names=names),
         convert_options=pa_csv.ConvertOptions(column_types=types, strings_can_be_null=True),
     )
+
+
+def _fetch_bytes(sql: str, params: Sequence) -> bytes | None:
+    """The one bytea value of ``sql``, read in binary (Django's cursors bind on the client,
+    which cannot: a cursor of psycopg's own on the same connection)."""
+    connection.ensure_connection()
+    with psycopg.Cursor(connection.connection) as cursor:
+        cursor.execute(sql, params, binary=True)
+        return cursor.fetchone()[0]
 
 
 def trial_table(user, f: Filters) -> pa.Table:

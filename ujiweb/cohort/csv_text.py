@@ -96,14 +96,14 @@ def _number(x: str) -> str:
 
 
 def _field(expression: str, type_: str) -> str:
-    """SQL of ``expression`` as one CSV field, as the Arrow path prints it: text quoted
-    (an empty text is a missing value: an empty field), numbers as pyarrow prints them
-    (:func:`_number`), days as YYYY-MM-DD, missing values empty."""
+    """SQL of ``expression`` as one CSV field as the Arrow path prints it, NULL for an empty
+    field (:func:`batches.csv_line`): text quoted (an empty text is a missing value), numbers
+    as pyarrow prints them (:func:`_number`), days as YYYY-MM-DD."""
     if type_ == "string":
-        return f"""COALESCE('"' || replace(NULLIF({expression}, ''), '"', '""') || '"', '')"""
+        return f"""'"' || replace(NULLIF({expression}, ''), '"', '""') || '"'"""
     if type_ == "number":
-        return f"COALESCE({_number(expression)}, '')"
-    return batches._as_text(expression, type_)
+        return _number(expression)
+    return batches._text_or_null(expression, type_)
 
 
 def _lines_sql(spec: batches.Spec) -> str:
@@ -119,7 +119,7 @@ def _lines_sql(spec: batches.Spec) -> str:
             fields.append(_field(spec.select[c.name], c.type))
     arrays = ", ".join(["%s::bigint[]"] * (1 + len(trial_cols)))
     names = ", ".join(['"t_key"', *(f'"{n}"' for n in trial_cols)])
-    line = " || ',' || ".join(fields)
+    line = batches.csv_line(fields)
     return (
         f"SELECT t.t_key, convert_to(string_agg({line}, E'\\n' ORDER BY "
         f"{', '.join(spec.order)}), 'UTF8') "
