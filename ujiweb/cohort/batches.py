@@ -23,8 +23,10 @@ The rows are put in the export's order (the trial's place in the block, then the
 from __future__ import annotations
 
 import io
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import psycopg
@@ -37,6 +39,9 @@ from ujiweb.cohort import columns as cols
 from ujiweb.cohort import queries
 from ujiweb.cohort.exports import arrow_schema
 from ujiweb.cohort.filters import Filters
+
+T = TypeVar("T")
+R = TypeVar("R")
 
 #: Trials read per batch: about 15,000 summary rows, 6 MB of CSV.
 TRIALS_PER_BATCH = 250
@@ -88,29 +93,22 @@ def arrow_array(values: list, type_: str) -> pa.Array:
     return pa.array([None if v is None else int(v) for v in values], pa.int64())
 
 
-def _as_text(expression: str, type_: str) -> str:
-    """SQL of ``expression`` as one CSV field: empty when NULL, text quoted (so that an empty
-    text stays apart from a missing value), numbers as PostgreSQL prints them (the shortest
-    text that reads back as the same float64), days as YYYY-MM-DD."""
-    return f"COALESCE({_text_or_null(expression, type_)}, '')"
-
-
 def _text_or_null(expression: str, type_: str) -> str:
-    """:func:`_as_text`, NULL when ``expression`` is (``concat`` prints it as nothing)."""
+    """SQL of ``expression`` as the text of one CSV field, NULL when it is NULL: text quoted
+    (so that an empty text stays apart from a missing value), numbers as PostgreSQL prints
+    them (the shortest text that reads back as the same float64), days as YYYY-MM-DD."""
     if type_ == "string":
         return f"""'"' || replace({expression}, '"', '""') || '"'"""
     if type_ == "date":
         return f"to_char({expression}, 'YYYY-MM-DD')"
-    if type_ in ("number", "integer"):
-        return expression  # concat prints numbers with their own output function
     return f"({expression})::text"
 
 
 def csv_line(fields: Sequence[str]) -> str:
-    """SQL of one CSV line of the SQL ``fields`` (each text, or NULL for an empty field):
-    one ``concat`` per line, which prints a NULL as nothing (cheaper for the database than a
-    COALESCE and a text join per field)."""
-    return "concat(" + ", ',', ".join(fields) + ")"
+    """SQL of one CSV line of the SQL ``fields`` (each text, or NULL for an empty field).
+    (``concat_ws`` of COALESCEd fields: measured cheaper for the database than ``concat``
+    with the commas as arguments or a chain of ``||``.)"""
+    return "concat_ws(',', " + ", ".join(f"COALESCE({f}, '')" for f in fields) + ")"
 
 
 def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Table:
@@ -121,20 +119,28 @@ def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Tabl
     made per value; it arrives as bytes (a binary result), never decoded into Python text.
     Elsewhere an ordinary cursor reads them.
     """
-    names = [name for name, _ in columns]
-    types = {name: getattr(pa, cols.TYPES[t])() for name, t in columns}
     if connection.vendor != "postgresql":
         with connection.cursor() as cursor:
             cursor.execute(sql, params)
             found = cursor.fetchall()
-        values = list(zip(*found, strict=True)) if found else [()] * len(names)
+        values = list(zip(*found, strict=True)) if found else [()] * len(columns)
         return pa.table(
             {n: arrow_array(list(v), t) for (n, t), v in zip(columns, values, strict=True)}
         )
+    connection.ensure_connection()
+    return _parse(_fetch_bytes(connection.connection, _text_sql(sql, columns), params), columns)
+
+
+def _text_sql(sql: str, columns: list[tuple[str, str]]) -> str:
+    """SQL of the rows of ``sql`` as one CSV text (bytes), NULL when there is none."""
     line = csv_line([_text_or_null(f'q."{name}"', t) for name, t in columns])
-    text = _fetch_bytes(
-        f"SELECT convert_to(string_agg({line}, E'\\n'), 'UTF8') FROM ({sql}) q", params
-    )
+    return f"SELECT convert_to(string_agg({line}, E'\\n'), 'UTF8') FROM ({sql}) q"
+
+
+def _parse(text: bytes | None, columns: list[tuple[str, str]]) -> pa.Table:
+    """The table of the CSV ``text`` of :func:`_text_sql`."""
+    names = [name for name, _ in columns]
+    types = {name: getattr(pa, cols.TYPES[t])() for name, t in columns}
     if not text:
         return pa.table({n: pa.array([], types[n]) for n in names})
     return pa_csv.read_csv(
@@ -144,13 +150,29 @@ def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Tabl
     )
 
 
-def _fetch_bytes(sql: str, params: Sequence) -> bytes | None:
-    """The one bytea value of ``sql``, read in binary (Django's cursors bind on the client,
-    which cannot: a cursor of psycopg's own on the same connection)."""
-    connection.ensure_connection()
-    with psycopg.Cursor(connection.connection) as cursor:
+def _fetch_bytes(raw, sql: str, params: Sequence) -> bytes | None:
+    """The one bytea value of ``sql`` on the psycopg connection ``raw``, read in binary
+    (Django's cursors bind on the client, which cannot: a cursor of psycopg's own)."""
+    with psycopg.Cursor(raw) as cursor:
         cursor.execute(sql, params, binary=True)
         return cursor.fetchone()[0]
+
+
+def prefetched(fetch: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
+    """``fetch(item)`` of each of ``items`` in order, the next one run in a second thread
+    while the caller works on the last (at most one ahead): the database prints a block
+    while this thread parses or writes the one before (psycopg leaves Python's lock while
+    it waits). ``fetch`` must touch only what it is given (never Django's connection, which
+    is the thread's own). Leaving early waits for the query under way."""
+    if not items:
+        return
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="cohort-read") as pool:
+        pending = pool.submit(fetch, items[0])
+        for i in range(len(items)):
+            got = pending.result()
+            if i + 1 < len(items):
+                pending = pool.submit(fetch, items[i + 1])
+            yield got
 
 
 def trial_table(user, f: Filters) -> pa.Table:
@@ -205,9 +227,9 @@ def _placeholders(n: int) -> str:
     return ", ".join(["%s"] * n)
 
 
-def _fetch_rows(spec: Spec, ids: Sequence[int]) -> pa.Table:
-    """The rows of the results ``ids`` (unordered): ``_key``, the ``order`` keys ``_o0``...,
-    and the columns of ``spec.select``."""
+def _rows_sql(spec: Spec, ids: Sequence[int]) -> tuple[str, tuple, list[tuple[str, str]]]:
+    """SQL, parameters and columns of the rows of the results ``ids`` (unordered): ``_key``,
+    the ``order`` keys ``_o0``..., and the columns of ``spec.select``."""
     own = [c for c in spec.columns if c.name in spec.select]
     keys = ["_key", *(f"_o{i}" for i in range(len(spec.order)))]
     exprs = [spec.key, *spec.order, *(spec.select[c.name] for c in own)]
@@ -219,11 +241,31 @@ def _fetch_rows(spec: Spec, ids: Sequence[int]) -> pa.Table:
     else:
         among, keys_param = f"{spec.key} IN ({_placeholders(len(ids))})", tuple(ids)
     sql = f"SELECT {select} FROM {spec.source} WHERE {among}{spec.where}"
-    return _read(
-        sql,
-        (*keys_param, *spec.params),
-        [*((k, "integer") for k in keys), *((c.name, c.type) for c in own)],
-    )
+    columns = [*((k, "integer") for k in keys), *((c.name, c.type) for c in own)]
+    return sql, (*keys_param, *spec.params), columns
+
+
+def _fetch_rows(spec: Spec, ids: Sequence[int]) -> pa.Table:
+    """The rows of the results ``ids`` (unordered), as :func:`_rows_sql` names them."""
+    return _read(*_rows_sql(spec, ids))
+
+
+def _rows_of_blocks(spec: Spec, blocks: list[pa.Table]) -> Iterator[pa.Table]:
+    """:func:`_fetch_rows` of each block of trials; on PostgreSQL the next block's text is
+    read while this thread parses the last (:func:`prefetched`)."""
+    ids = [b.column("t_rid").to_pylist() for b in blocks]
+    if connection.vendor != "postgresql":
+        yield from (_fetch_rows(spec, i) for i in ids)
+        return
+    connection.ensure_connection()
+    raw = connection.connection
+
+    def fetch(block_ids: list[int]) -> tuple[bytes | None, list[tuple[str, str]]]:
+        sql, params, columns = _rows_sql(spec, block_ids)
+        return _fetch_bytes(raw, _text_sql(sql, columns), params), columns
+
+    for text, columns in prefetched(fetch, ids):
+        yield _parse(text, columns)
 
 
 def batches(
@@ -233,10 +275,9 @@ def batches(
     :func:`ujiweb.cohort.exports.arrow_schema`), the rows of ``per_batch`` of the ``trials``
     (a :func:`trial_table`) each, in the export's order."""
     schema = arrow_schema(cols.TRIAL + spec.columns)
-    for start in range(0, trials.num_rows, per_batch):
-        block = trials.slice(start, per_batch)
+    blocks = [trials.slice(start, per_batch) for start in range(0, trials.num_rows, per_batch)]
+    for block, rows in zip(blocks, _rows_of_blocks(spec, blocks), strict=True):
         keys = block.column("t_rid").to_numpy()
-        rows = _fetch_rows(spec, keys.tolist())
         if rows.num_rows == 0:
             continue
         sorter = np.argsort(keys)

@@ -140,23 +140,29 @@ def csv_blocks(
     prefixes = trial_prefixes(trials)
     sql = _lines_sql(spec)
     trial_cols = list(dict.fromkeys(spec.from_trial.values()))
+    starts = list(range(0, trials.num_rows, per_block))
     connection.ensure_connection()
-    # A cursor of its own that fetches results in binary: the lines arrive as bytes, with
-    # no decoding into Python text and back (Django's cursors bind on the client, which
-    # cannot).
-    with psycopg.Cursor(connection.connection) as cursor:
-        for start in range(0, trials.num_rows, per_block):
-            block = trials.slice(start, per_block)
-            keys = block.column("t_rid").to_pylist()
-            params = [keys, *(block.column(n).to_pylist() for n in trial_cols), *spec.params]
+    raw = connection.connection
+
+    def fetch(start: int) -> tuple[list[int], dict[int, bytes]]:
+        # A cursor of its own that fetches results in binary: the lines arrive as bytes,
+        # with no decoding into Python text and back (Django's cursors bind on the client,
+        # which cannot).
+        block = trials.slice(start, per_block)
+        keys = block.column("t_rid").to_pylist()
+        params = [keys, *(block.column(n).to_pylist() for n in trial_cols), *spec.params]
+        with psycopg.Cursor(raw) as cursor:
             cursor.execute(sql, params, binary=True)
-            found = dict(cursor.fetchall())
-            parts = []
-            for i, key in enumerate(keys):
-                lines = found.get(key)
-                if lines is None:
-                    continue
-                prefix = prefixes[start + i]
-                parts += [prefix, lines.replace(b"\n", b"\n" + prefix), b"\n"]
-            if parts:
-                yield b"".join(parts)
+            return keys, dict(cursor.fetchall())
+
+    # The database prints the next block while this thread joins the last.
+    for start, (keys, found) in zip(starts, batches.prefetched(fetch, starts), strict=True):
+        parts = []
+        for i, key in enumerate(keys):
+            lines = found.get(key)
+            if lines is None:
+                continue
+            prefix = prefixes[start + i]
+            parts += [prefix, lines.replace(b"\n", b"\n" + prefix), b"\n"]
+        if parts:
+            yield b"".join(parts)
