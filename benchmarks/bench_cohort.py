@@ -5,7 +5,8 @@ One simulated session is uploaded and processed through the application's servic
 angle archive and 61 summaries are the template); then ``--trials`` trials are added as
 rows (sessions of three labs: the user's own, one sharing every session with the user, one
 public, so every row goes through the sharing rules) with their summary rows, 61 per trial,
-loaded with PostgreSQL's COPY. ``--archives`` distinct copies of the archive are stored and
+and their stored whole-capture curves (61 per trial, as a finished run stores them), loaded
+with PostgreSQL's COPY. ``--archives`` distinct copies of the archive are stored and
 shared round-robin by the results, so that the curves read that many different files.
 
 The requests go through the whole Django stack in this process (the test client: URL
@@ -20,7 +21,9 @@ rows and memory growth) of:
 2. ``GET /api/v1/summaries/aggregate/?group_by=grasp_type,sex&statistic=rom_robust``;
 3. ``GET /api/v1/curves/?format=csv`` of about 1,000 trials x 5 angles x 101 points.
 
-The database is a fresh PostgreSQL database created on ``--postgres`` and dropped afterwards.
+The database is a fresh PostgreSQL database created on ``--postgres`` (named
+``--prefix``, then a random suffix) and dropped afterwards unless ``--keep``; ``--only TEXT``
+measures only the requests whose label holds TEXT.
 
 Usage::
 
@@ -53,9 +56,7 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--trials", type=int, default=10_000)
     p.add_argument("--archives", type=int, default=1_000)
     p.add_argument("--repeat", type=int, default=3)
-    p.add_argument(
-        "--prefix", default="ujiweb_bench", help="start of the fresh database's name"
-    )
+    p.add_argument("--prefix", default="ujiweb_bench", help="start of the fresh database's name")
     p.add_argument(
         "--reuse",
         nargs=2,

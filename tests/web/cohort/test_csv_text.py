@@ -49,9 +49,7 @@ def assert_same_values(printed: bytes, arrow: bytes, columns) -> None:
 
 @pytest.mark.parametrize("per_block", [1, 2, 500])
 @pytest.mark.parametrize("query", ["", "angle=mcp2_flexion,cmc1_abduction", "group=thumb&sex=male"])
-def test_the_databases_summaries_csv_holds_the_values_of_the_arrow_path(
-    cohort, per_block, query
-):
+def test_the_databases_summaries_csv_holds_the_values_of_the_arrow_path(cohort, per_block, query):
     f = filters.parse(QueryDict(query))
     trials = batches.trial_table(cohort["alice"], f)
     printed, arrow = both_paths(batches.summary_spec(f), trials, per_block)
