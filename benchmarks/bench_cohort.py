@@ -5,7 +5,8 @@ One simulated session is uploaded and processed through the application's servic
 angle archive and 61 summaries are the template); then ``--trials`` trials are added as
 rows (sessions of three labs: the user's own, one sharing every session with the user, one
 public, so every row goes through the sharing rules) with their summary rows, 61 per trial,
-loaded with PostgreSQL's COPY. ``--archives`` distinct copies of the archive are stored and
+and their stored whole-capture curves (61 per trial, as a finished run stores them), loaded
+with PostgreSQL's COPY. ``--archives`` distinct copies of the archive are stored and
 shared round-robin by the results, so that the curves read that many different files.
 
 The requests go through the whole Django stack in this process (the test client: URL
@@ -20,7 +21,9 @@ rows and memory growth) of:
 2. ``GET /api/v1/summaries/aggregate/?group_by=grasp_type,sex&statistic=rom_robust``;
 3. ``GET /api/v1/curves/?format=csv`` of about 1,000 trials x 5 angles x 101 points.
 
-The database is a fresh PostgreSQL database created on ``--postgres`` and dropped afterwards.
+The database is a fresh PostgreSQL database created on ``--postgres`` (named
+``--prefix``, then a random suffix) and dropped afterwards unless ``--keep``; ``--only TEXT``
+measures only the requests whose label holds TEXT.
 
 Usage::
 
@@ -53,11 +56,15 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--trials", type=int, default=10_000)
     p.add_argument("--archives", type=int, default=1_000)
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--prefix", default="ujiweb_bench", help="start of the fresh database's name")
     p.add_argument(
         "--reuse",
         nargs=2,
         metavar=("DATABASE", "MEDIA"),
         help="measure again on a database and media folder an earlier run kept (not dropped)",
+    )
+    p.add_argument(
+        "--only", default="", help="measure only the requests whose label holds this text"
     )
     p.add_argument(
         "--keep",
@@ -206,12 +213,34 @@ def populate(user, own, trial, result, n: int, n_archives: int) -> None:
                                 p97 + shift,
                             )
                         copy.write_row((r.pk, a, g, lo, hi, mean, rom, sd, p2, p97, nv, nf))
+        copy_curves(result, results)
+        with connection.cursor() as cursor:
             cursor.execute("ANALYZE")
     total = AngleSummary.objects.count()
     print(
         f"{len(trials):,} trials ({total:,} summary rows) in {len(sessions):,} sessions of three "
         f"labs, {n_archives:,} angle archives, added in {time.perf_counter() - t0:.0f} s"
     )
+
+
+def copy_curves(result, results) -> None:
+    """Every result gets the whole-capture curves of the template (their archives are copies
+    of its archive), as a finished run stores them."""
+    from django.db import connection
+
+    from ujiweb.processing import curves
+    from ujiweb.processing.models import ResultCurve, TrialResult
+
+    rows = list(ResultCurve.objects.filter(trial_result=result).values_list("angle", "values"))
+    with connection.cursor() as cursor:
+        raw = cursor.cursor
+        sql = "COPY processing_resultcurve (trial_result_id, angle, values) FROM STDIN"
+        with raw.copy(sql) as copy:
+            for r in results:
+                if r.pk != result.pk:
+                    for angle, values in rows:
+                        copy.write_row((r.pk, angle, bytes(values)))
+    TrialResult.objects.update(curve_points=curves.POINTS)
 
 
 def database_cpu() -> float:
@@ -269,7 +298,7 @@ def parquet_rows(tail: bytes) -> int:
     return pq.read_metadata(io.BytesIO(padded)).num_rows
 
 
-def measure(user, repeat: int) -> None:
+def measure(user, repeat: int, only: str = "") -> None:
     from django.test import Client
 
     client = Client(HTTP_HOST="127.0.0.1")
@@ -289,6 +318,8 @@ def measure(user, repeat: int) -> None:
     counts = client.get("/explore/counts.json?grasp_type=1,2,3,4").json()
     print(f"curves cover {counts['trials']:,} trials of {counts['subjects']:,} subjects")
     for label, url in runs:
+        if only not in label:
+            continue
         best = None
         for _ in range(repeat):
             got = fetch(client, url)
@@ -319,7 +350,7 @@ def main() -> None:
         from django.contrib.auth import get_user_model
 
         django.setup()
-        measure(get_user_model().objects.get(username="bench"), args.repeat)
+        measure(get_user_model().objects.get(username="bench"), args.repeat, args.only)
         return
     work = Path(tempfile.mkdtemp(prefix="bench-cohort-"))
     name = None
@@ -327,7 +358,7 @@ def main() -> None:
         name = configure(args, work)
         user, own, trial, result = template(work)
         populate(user, own, trial, result, args.trials, args.archives)
-        measure(user, args.repeat)
+        measure(user, args.repeat, args.only)
     finally:
         from django.db import connections
 
