@@ -227,8 +227,8 @@ def add_trials(user, own_lab, long_trial, n: int) -> None:
 
 def server_side(user, trial) -> None:
     """In-process: reading the stored table, then building each text."""
-    from ujiweb.api import timeseries
     from ujiweb.processing import selectors
+    from ujiweb.processing.series import formats as timeseries
 
     result = selectors.newest_result_of_trial(user, trial)
     meta = {"result": str(result.public_id)}
@@ -268,10 +268,10 @@ def start_server(port: int, log: Path) -> subprocess.Popen:
     proc = subprocess.Popen(
         cmd, cwd=ROOT, env=os.environ.copy(), stdout=log.open("wb"), stderr=subprocess.STDOUT
     )
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + 120  # a loaded machine starts Django slowly
     while time.monotonic() < deadline:
         try:
-            urllib.request.urlopen(f"http://127.0.0.1:{port}/api/schema/", timeout=2)
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/api/schema/", timeout=10)
             return proc
         except OSError:
             time.sleep(0.2)
@@ -279,17 +279,33 @@ def start_server(port: int, log: Path) -> subprocess.Popen:
     raise SystemExit(f"gunicorn did not answer; see {log}")
 
 
-def timed(http, url: str, repeat: int, **params) -> tuple[list[float], int, object]:
-    """Latencies in ms (after one warm-up call), the body size and the last response."""
+def server_cpu(master: int) -> float:
+    """CPU seconds (user + system) used so far by the gunicorn workers of ``master``."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    children = Path(f"/proc/{master}/task/{master}/children").read_text().split()
+    for pid in children:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+    return total
+
+
+def timed(http, url: str, repeat: int, master: int, **params):
+    """Latencies in ms (after one warm-up call, whose time is returned apart), the body
+    size, the last response and the server's CPU ms per call."""
+    t0 = time.perf_counter()
     http.get(url, params=params).raise_for_status()
+    first = (time.perf_counter() - t0) * 1e3
     times, response = [], None
+    cpu0 = server_cpu(master)
     for _ in range(repeat):
         t0 = time.perf_counter()
         response = http.get(url, params=params)
         response.raise_for_status()
         _ = response.content
         times.append((time.perf_counter() - t0) * 1e3)
-    return times, len(response.content), response
+    cpu = (server_cpu(master) - cpu0) / repeat * 1e3
+    return times, len(response.content), response, first, cpu
 
 
 def line(label: str, times: list[float], size: int, extra: str = "") -> None:
@@ -299,7 +315,7 @@ def line(label: str, times: list[float], size: int, extra: str = "") -> None:
     )
 
 
-def measure(base: str, key: str, trial, lab, repeat: int, n_trials: int) -> None:
+def measure(base: str, key: str, trial, lab, repeat: int, master: int) -> None:
     import requests
 
     http = requests.Session()
@@ -315,14 +331,18 @@ def measure(base: str, key: str, trial, lab, repeat: int, n_trials: int) -> None
     ]:
         for encoding in ("identity", "gzip"):
             http.headers["Accept-Encoding"] = encoding
-            times, size, response = timed(http, url, repeat, **params)
+            times, size, response, first, cpu = timed(http, url, repeat, master, **params)
             sent = int(response.headers.get("Content-Length", size))
-            line(f"{label}, {encoding}", times, size, f", {sent / 1e6:.2f} MB sent")
+            line(f"{label}, {encoding}", times, size, f", {sent / 1e6:.2f} MB sent, server "
+                 f"{cpu:.0f} ms CPU per call; first call {first:.0f} ms")  # fmt: skip
     del http.headers["Accept-Encoding"]
 
     print(f"\nGET /api/v1/trials/ over HTTP, {repeat} calls each:")
     lists = f"{base}/api/v1/trials/"
-    deep = max(1, min(40, n_trials // 100))  # a deep page that exists
+    readable = http.get(lists, params={"page_size": 1}).json()["count"]
+    deep = max(1, min(40, -(-readable // 100) // 2))  # a page that exists, halfway at most
+    print(f"  ({readable:,} readable trials: {-(-readable // 100)} pages of 100; the deep page "
+          f"is page {deep})")  # fmt: skip
     for label, params in [
         ("first page (50)", {}),
         ("page of 100, grasp_type=7", {"page_size": 100, "grasp_type": 7}),
@@ -333,8 +353,8 @@ def measure(base: str, key: str, trial, lab, repeat: int, n_trials: int) -> None
         (f"page {deep} of 100", {"page_size": 100, "page": deep}),
         ("page of 1,000", {"page_size": 1000}),
     ]:  # fmt: skip
-        times, size, response = timed(http, lists, repeat, **params)
-        line(label, times, size, f"  count {response.json()['count']:,}")
+        times, size, response, _, cpu = timed(http, lists, repeat, master, **params)
+        line(label, times, size, f"  count {response.json()['count']:,}, {cpu:.0f} ms CPU")
 
 
 def main() -> None:
@@ -356,7 +376,7 @@ def main() -> None:
             print(f"database: {connection.vendor}")
             server = start_server(args.port, work / "gunicorn.log")
             try:
-                measure(f"http://127.0.0.1:{args.port}", key, trial, lab, args.repeat, args.trials)
+                measure(f"http://127.0.0.1:{args.port}", key, trial, lab, args.repeat, server.pid)
                 print(
                     "load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
                 )

@@ -323,7 +323,7 @@ def test_the_api_gives_the_verdicts_and_the_per_frame_flag_in_the_exports(user, 
     assert trial_detail["result"]["verdict"] == "fail"
     assert "PIP3 and PIP4" in trial_detail["result"]["reasons"][0]
 
-    text = api.get(f"/api/v1/trials/{trial.public_id}/angles/?format=csv").content.decode()
+    text = api.get(f"/api/v1/trials/{trial.public_id}/angles/?format=csv").getvalue().decode()
     rows = list(csv.reader(io.StringIO(text)))
     assert rows[0][-1] == "quality_flag"
     flagged = [int(r[0]) for r in rows[1:] if r[-1] != "0"]

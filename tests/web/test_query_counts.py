@@ -170,7 +170,13 @@ def test_the_api_angles_of_a_trial_make_a_fixed_number_of_queries(
     api = client_for(user)
     _ok(api.get("/api/v1/me/"))
     trial = world.trials.get(position=2)
-    for query in ("?angles=mcp2_flexion,pip2_flexion", ""):
-        with django_assert_max_num_queries(5):
-            response = api.get(f"/api/v1/trials/{trial.public_id}/angles/{query}")
-        _ok(response)
+    url = f"/api/v1/trials/{trial.public_id}/angles/"
+    with django_assert_max_num_queries(5):
+        _ok(api.get(url + "?angles=mcp2_flexion,pip2_flexion"))
+    # Every angle: the first request builds and stores the file (its lab, the rows), the
+    # next ones read one row more than a chosen-angles answer: the stored file's.
+    with django_assert_max_num_queries(9):
+        _ok(api.get(url))
+    for _ in range(2):
+        with django_assert_max_num_queries(6):
+            _ok(api.get(url))

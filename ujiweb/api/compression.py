@@ -1,5 +1,8 @@
 """Gzip for the large API answers (a trial's angle series), when the client accepts it.
 
+A trial's whole series is gzipped once, when it is first built (``processing.series``);
+this module compresses the answers built per request (chosen angles).
+
 A 10-minute trial's angles are about 50 MB of JSON or 36 MB of CSV; gzip makes them four to
 five times smaller. Level 1 is used: it compresses such text at well over 100 MB/s, where
 the default level 6 takes several times longer for a few per cent more. Django's
@@ -21,10 +24,14 @@ _ACCEPTS_GZIP = re.compile(r"\bgzip\b(?!\s*;\s*q=0(\.0*)?\b)")
 MIN_BYTES = 64 * 1024
 
 
+def accepts_gzip(request: HttpRequest) -> bool:
+    """Whether the request's ``Accept-Encoding`` takes gzip (not refused with ``q=0``)."""
+    return bool(_ACCEPTS_GZIP.search(request.headers.get("Accept-Encoding", "")))
+
+
 def text_response(request: HttpRequest, body: bytes, content_type: str) -> HttpResponse:
     """``body`` as a response, gzipped when the request accepts it and it is large."""
-    accepts = bool(_ACCEPTS_GZIP.search(request.headers.get("Accept-Encoding", "")))
-    if accepts and len(body) >= MIN_BYTES:
+    if accepts_gzip(request) and len(body) >= MIN_BYTES:
         response = HttpResponse(gzip.compress(body, compresslevel=1, mtime=0), content_type)
         response["Content-Encoding"] = "gzip"
     else:

@@ -396,7 +396,7 @@ class AngleSeries(serializers.Serializer):
 
 
 class AngleTimeSeries(serializers.Serializer):
-    """The schema of the angle export (the body itself is built by ``api.timeseries``)."""
+    """The schema of the angle export (the body is built by ``processing.series.formats``)."""
 
     result = serializers.UUIDField()
     trial = serializers.UUIDField()

@@ -70,8 +70,8 @@ def bundle_downloaded(user, run, *, via: str) -> AuditEvent:
     )
 
 
-def angles_exported(user, result, *, names: list[str], fmt: str, via: str) -> AuditEvent:
-    """``user`` exported the angle time series of a trial result."""
+def angles_exported(user, result, *, angles: int, fmt: str, via: str) -> AuditEvent:
+    """``user`` exported ``angles`` angles of the time series of a trial result."""
     trial = result.trial
     return record(
         actor=user,
@@ -81,5 +81,5 @@ def angles_exported(user, result, *, names: list[str], fmt: str, via: str) -> Au
         object_id=trial.public_id,
         object_label=trial.label,
         via=via,
-        details={"result": str(result.public_id), "format": fmt, "angles": len(names)},
+        details={"result": str(result.public_id), "format": fmt, "angles": angles},
     )

@@ -7,12 +7,13 @@ caller has read the object through a selector, so the user may read it.
 
 from __future__ import annotations
 
-from django.http import FileResponse, HttpResponse
+from django.http import FileResponse, HttpRequest, HttpResponse
+from django.utils.cache import get_conditional_response, patch_vary_headers
 from django.utils.http import content_disposition_header
 
 from ujiweb.audit import services as audit
 from ujiweb.processing import bundle
-from ujiweb.processing.models import ProcessingRun
+from ujiweb.processing.models import ProcessingRun, SeriesFile, TrialResult
 from ujiweb.studies.models import FileKind, StoredFile
 
 #: What an upload is served as: its bytes, never a page or an image the browser would render
@@ -50,3 +51,47 @@ def bundle_download(user, run: ProcessingRun, *, via: str) -> FileResponse:
     return FileResponse(
         archive, as_attachment=True, filename=filename, content_type="application/zip"
     )
+
+
+#: An answer that may change (the newest result of a trial) is checked with the server each
+#: time, by its ETag; one pinned to a run never changes.
+REVALIDATE = "private, no-cache"
+IMMUTABLE = "private, max-age=31536000, immutable"
+
+
+def series_download(
+    request: HttpRequest,
+    result: TrialResult,
+    stored: SeriesFile,
+    *,
+    fmt: str,
+    media_type: str,
+    filename: str | None,
+    pinned: bool,
+    via: str,
+) -> HttpResponse:
+    """A result's stored series form (``processing.series``) as it was stored.
+
+    Its ETag is the SHA-256 of the bytes; a request whose ``If-None-Match`` names it is
+    answered 304 with no body, and is not recorded (the client has the bytes already). A
+    gzipped form goes with ``Content-Encoding: gzip``. ``pinned``: the request named the run,
+    so the answer never changes and may be kept; otherwise it is checked each time.
+    """
+    head = HttpResponse(content_type=media_type)
+    head["ETag"] = f'"{stored.sha256}"'
+    head["Cache-Control"] = IMMUTABLE if pinned else REVALIDATE
+    if stored.form.endswith(".gz"):
+        head["Content-Encoding"] = "gzip"
+    if filename is not None:
+        attach(head, filename)
+    patch_vary_headers(head, ("Accept-Encoding",))
+    # The head itself when no precondition applies; else a 304 (or 412) carrying its headers.
+    answer = get_conditional_response(request, etag=head["ETag"], response=head)
+    if answer is not head:
+        return answer
+    audit.angles_exported(request.user, result, angles=stored.angles, fmt=fmt, via=via)
+    response = FileResponse(stored.file.open("rb"), content_type=media_type)
+    for name, value in head.items():
+        if name != "Content-Type":
+            response[name] = value
+    return response

@@ -202,3 +202,50 @@ class AngleSummary(models.Model):
 
     def __str__(self) -> str:
         return f"{self.angle}: {self.minimum}..{self.maximum}"
+
+
+class SeriesForm(models.TextChoices):
+    """A serialised form of a result's whole angle series (``processing.series``)."""
+
+    JSON = "json", "JSON"
+    JSON_GZIP = "json.gz", "JSON, gzip"
+    CSV = "csv", "CSV"
+    CSV_GZIP = "csv.gz", "CSV, gzip"
+    ARROW = "arrow", "Arrow IPC file"
+    PARQUET = "parquet", "Parquet"
+
+
+class SeriesFile(models.Model):
+    """One form of a result's whole angle series, built once and kept with the run's files.
+
+    A result never changes (a re-run makes a new result), so the bytes built for the first
+    request answer every later one. ``version`` is the serialisation's
+    (``processing.series.formats.VERSION``): a change of the forms' code builds new files
+    instead of serving the old ones. The bytes live in the run's folder, which a deletion of
+    the session removes; the row goes with its result.
+    """
+
+    LAB_LOOKUP = "result__run__session__subject__lab"
+    SESSION_LOOKUP = "result__run__session"
+
+    result = models.ForeignKey(TrialResult, on_delete=models.CASCADE, related_name="series")
+    form = models.CharField(max_length=8, choices=SeriesForm.choices)
+    version = models.PositiveSmallIntegerField()
+    angles = models.PositiveSmallIntegerField(help_text="How many angles the file holds.")
+    file = models.FileField(max_length=500)
+    size = models.BigIntegerField()
+    sha256 = models.CharField(max_length=64)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        constraints = [
+            models.UniqueConstraint(
+                fields=["result", "form", "version"], name="seriesfile_one_per_form"
+            ),
+            models.CheckConstraint(
+                condition=models.Q(form__in=SeriesForm.values), name="seriesfile_form_valid"
+            ),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.result_id} {self.form} v{self.version}"

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from django.core.files import File
+from django.core.files.base import ContentFile
 from django.core.files.storage import default_storage
 
 from ujiweb.labs.models import Lab
@@ -119,6 +120,12 @@ def put(path: Path, *, lab: Lab, folder: str, name: str) -> str:
     target = f"labs/{lab.public_id}/{folder}/{safe_name(name)}"
     with path.open("rb") as f:
         return default_storage.save(target, File(f))
+
+
+def put_bytes(body: bytes, *, lab: Lab, folder: str, name: str) -> str:
+    """:func:`put` for bytes in memory."""
+    target = f"labs/{lab.public_id}/{folder}/{safe_name(name)}"
+    return default_storage.save(target, ContentFile(body))
 
 
 def store_path(

@@ -42,12 +42,12 @@ def test_the_binary_series_holds_the_numbers_the_json_and_csv_print(api, trial, 
     assert response["Content-Type"] == TYPES[fmt]
     assert response["Content-Disposition"].endswith(f'_angles.{fmt}"')
     assert "Content-Encoding" not in response  # sent as it is
-    table = READERS[fmt](response.content)
+    table = READERS[fmt](response.getvalue())  # a stored file, streamed
 
     # Parse the JSON without turning its numbers into floats first: the float64 nearest
     # to the printed decimal is what the binary form must hold.
-    text = json.loads(api.get(url).content, parse_float=str, parse_int=str)
-    rows = list(csv.reader(io.StringIO(api.get(url, {"format": "csv"}).content.decode())))
+    text = json.loads(api.get(url).getvalue(), parse_float=str, parse_int=str)
+    rows = list(csv.reader(io.StringIO(api.get(url, {"format": "csv"}).getvalue().decode())))
     assert table.column_names == rows[0]
     assert table.num_rows == len(rows) - 1 == int(text["n_frames"])
     assert table.schema.field("frame").type == pa.int32()

@@ -42,7 +42,7 @@ def test_the_json_series_holds_every_angle_with_nulls_and_fill_flags(api, trial,
     response = api.get(f"/api/v1/trials/{trial.public_id}/angles/")
     assert response.status_code == 200
     assert response["Content-Type"] == "application/json"
-    data = json.loads(response.content)
+    data = json.loads(response.getvalue())  # a stored file, streamed
     assert data["result"] == str(result.public_id) and data["run"] == str(result.run.public_id)
     assert data["n_frames"] == result.n_frames == len(data["frames"]) == len(data["time"])
     assert data["frames"] == table.frames.tolist()
@@ -210,11 +210,12 @@ def test_the_angle_series_comes_gzipped_to_a_client_that_accepts_it(api, trial, 
     plain = api.get(url, {"format": fmt})
     packed = api.get(url, {"format": fmt}, HTTP_ACCEPT_ENCODING="gzip, deflate")
     refused = api.get(url, {"format": fmt}, HTTP_ACCEPT_ENCODING="gzip;q=0, identity")
-    assert len(plain.content) >= 64 * 1024  # large enough to be compressed
+    body, packed_body = plain.getvalue(), packed.getvalue()  # stored files, streamed once
+    assert len(body) >= 64 * 1024  # large enough to be compressed
     assert "Content-Encoding" not in plain and "Content-Encoding" not in refused
     assert packed["Content-Encoding"] == "gzip"
-    assert gzip.decompress(packed.content) == plain.content == refused.content
-    assert len(packed.content) < len(plain.content) / 2
+    assert gzip.decompress(packed_body) == body == refused.getvalue()
+    assert len(packed_body) < len(body) / 2
     for response in (plain, packed, refused):
         assert "Accept-Encoding" in response["Vary"]
         assert response["Content-Type"].startswith(plain["Content-Type"].split(";")[0])

@@ -4,6 +4,7 @@ same run carry the same numbers (samples stored with 4 decimals, as float64)."""
 from __future__ import annotations
 
 import io
+import json
 
 import numpy as np
 import pandas as pd
@@ -22,8 +23,8 @@ def test_bundle_csv_api_csv_api_json_and_summaries_agree(cohort):
     with result.angles_csv.file.open("rb") as f:
         bundle = pd.read_csv(f)
     api_csv = api.get(f"/api/v1/trials/{trial.public_id}/angles/", {"format": "csv"})
-    served = pd.read_csv(io.BytesIO(api_csv.content))
-    as_json = api.get(f"/api/v1/trials/{trial.public_id}/angles/").json()["angles"]
+    served = pd.read_csv(io.BytesIO(api_csv.getvalue()))
+    as_json = json.loads(api.get(f"/api/v1/trials/{trial.public_id}/angles/").getvalue())["angles"]
     summary = {
         r["angle"]: r
         for r in api.get("/api/v1/summaries/", {"subject_code": "A1", "page_size": 1000}).json()[

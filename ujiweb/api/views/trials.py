@@ -1,4 +1,5 @@
-"""Trials and their results: the angle time series (JSON or CSV), summaries, .mot and .trc."""
+"""Trials and their results: the angle time series (JSON, CSV, Arrow, Parquet), summaries,
+.mot and .trc."""
 
 from __future__ import annotations
 
@@ -14,8 +15,8 @@ from rest_framework.renderers import BaseRenderer, JSONRenderer
 from rest_framework.response import Response
 
 from ujiweb.access.policy import Action
-from ujiweb.api import inputs, timeseries
-from ujiweb.api.compression import text_response
+from ujiweb.api import inputs
+from ujiweb.api.compression import accepts_gzip, text_response
 from ujiweb.api.serializers import AngleTimeSeries, TrialSerializer, TrialSummary
 from ujiweb.api.views.common import DOWNLOAD, ApiViewSet, CSVRenderer, file_response
 from ujiweb.api.views.labs import _valid
@@ -23,7 +24,9 @@ from ujiweb.api.views.summaries import ParquetRenderer
 from ujiweb.audit import services as audit
 from ujiweb.processing import downloads
 from ujiweb.processing import selectors as processing
-from ujiweb.processing.models import TrialResult
+from ujiweb.processing.models import SeriesForm, TrialResult
+from ujiweb.processing.series import formats
+from ujiweb.processing.series import services as series
 from ujiweb.studies import selectors, services
 from ujiweb.studies.models import FEIX_GRASPS
 
@@ -73,10 +76,7 @@ class ArrowRenderer(BaseRenderer):
         return data
 
 
-BINARY = {
-    "arrow": (timeseries.angles_arrow, ArrowRenderer.media_type),
-    "parquet": (timeseries.angles_parquet, ParquetRenderer.media_type),
-}
+BINARY = {"arrow": ArrowRenderer.media_type, "parquet": ParquetRenderer.media_type}
 TEXT = {(200, "text/plain"): OpenApiTypes.BINARY}
 
 
@@ -204,6 +204,21 @@ class TrialViewSet(ApiViewSet):
     def angles(self, request, id):
         result = self._result(request, id)
         names = self.params().words("angles")
+        fmt = request.accepted_renderer.format
+        if names is None:  # every angle: built once, then served from the stored file
+            form = SeriesForm(fmt)
+            if fmt in formats.GZIPPED and accepts_gzip(request):
+                form = formats.GZIPPED[form]
+            return downloads.series_download(
+                request,
+                result,
+                series.whole_series(user=request.user, result=result, form=form),
+                fmt=fmt,
+                media_type=formats.MEDIA_TYPES[SeriesForm(fmt)],
+                filename=None if fmt == "json" else f"{result.name}_angles.{fmt}",
+                pinned=self.params().uuid("run") is not None,
+                via="api",
+            )
         try:
             columns = processing.angle_columns(request.user, result, names)
         except KeyError as unknown:
@@ -214,22 +229,18 @@ class TrialViewSet(ApiViewSet):
                     ]
                 }
             ) from None
-        fmt = request.accepted_renderer.format
-        audit.angles_exported(request.user, result, names=list(columns.names), fmt=fmt, via="api")
+        audit.angles_exported(request.user, result, angles=len(columns.names), fmt=fmt, via="api")
         if fmt == "csv":
-            response = text_response(request, timeseries.angles_csv(columns), "text/csv")
+            response = text_response(request, formats.angles_csv(columns), "text/csv")
             return downloads.attach(response, f"{result.name}_angles.csv")
-        meta = {
-            "result": str(result.public_id),
-            "trial": str(result.trial.public_id),
-            "run": str(result.run.public_id),
-        }
+        meta = series.meta_of(result)
         if fmt in BINARY:
             # Sent as they are: gzip would cost more time than the float64 samples save.
-            build, media_type = BINARY[fmt]
-            response = HttpResponse(build(columns, meta), content_type=media_type)
+            response = HttpResponse(
+                formats.build(SeriesForm(fmt), columns, meta), content_type=BINARY[fmt]
+            )
             return downloads.attach(response, f"{result.name}_angles.{fmt}")
-        return text_response(request, timeseries.angles_json(columns, meta), "application/json")
+        return text_response(request, formats.angles_json(columns, meta), "application/json")
 
     @extend_schema(
         summary="Summary statistics of each angle of the trial",

@@ -28,6 +28,9 @@ missing sample as null. The numbers are those the text prints: angles rounded to
 and times to 6 as :func:`kinematics.precision.round_values` does, so that a program reading
 the binary form and one parsing the text get the same float64 values. The schema's metadata
 holds the units and the sign convention's reference (``/api/v1/angles/``).
+
+A result's whole series is built once per form and kept (:mod:`.services`); :data:`VERSION`
+names the bytes this code writes.
 """
 
 from __future__ import annotations
@@ -42,6 +45,11 @@ import pyarrow.parquet as pq
 from kinematics.io.fastfmt import format_table, iter_table
 from kinematics.precision import round_values
 from ujiweb.processing.formats import AngleData
+from ujiweb.processing.models import SeriesForm
+
+#: The version of the bytes every form below writes, kept with each stored file: raise it
+#: whenever a form's bytes change, so that files built by earlier code are built again.
+VERSION = 1
 
 ANGLE_DECIMALS = 4
 TIME_DECIMALS = 6
@@ -206,3 +214,26 @@ def angles_parquet(columns: AngleData, meta: dict) -> bytes:
         write_statistics=False,
     )
     return out.getvalue()
+
+
+#: Media type of each form, and whether it is text (then also kept gzipped).
+MEDIA_TYPES = {
+    SeriesForm.JSON: "application/json",
+    SeriesForm.CSV: "text/csv",
+    SeriesForm.ARROW: "application/vnd.apache.arrow.file",
+    SeriesForm.PARQUET: "application/vnd.apache.parquet",
+}
+GZIPPED = {SeriesForm.JSON: SeriesForm.JSON_GZIP, SeriesForm.CSV: SeriesForm.CSV_GZIP}
+
+
+def build(form: SeriesForm, columns: AngleData, meta: dict) -> bytes:
+    """The bytes of ``columns`` in ``form`` (one of :data:`MEDIA_TYPES`)."""
+    if form == SeriesForm.JSON:
+        return angles_json(columns, meta)
+    if form == SeriesForm.CSV:
+        return angles_csv(columns)
+    if form == SeriesForm.ARROW:
+        return angles_arrow(columns, meta)
+    if form == SeriesForm.PARQUET:
+        return angles_parquet(columns, meta)
+    raise ValueError(f"series form {form!r}: expected one of {', '.join(MEDIA_TYPES)}")
