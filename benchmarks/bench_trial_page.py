@@ -192,7 +192,9 @@ MEASURE = """() => {
                r.responseEnd <= first]);
   }
   return { rows, firstCurve: first, anglesLoaded: mark('anglesLoaded'),
-           dcl: nav.domContentLoadedEventEnd,
+           modules: mark('modules'), dcl: nav.domContentLoadedEventEnd,
+           requestStart: nav.requestStart, responseStart: nav.responseStart,
+           responseEnd: nav.responseEnd,
            decimated: document.getElementById('plot-curves').dataset.decimated };
 }"""
 
@@ -249,9 +251,12 @@ def report(title: str, m: dict) -> None:
               f"{'yes' if early else 'no'}")  # fmt: skip
     print(f"  {'total':<28} {total:>13,}")
     print(f"  {'before the first curve':<28} {before:>13,}")
-    print(f"  from navigation start: DOMContentLoaded {m['dcl']:.0f} ms, angles in memory "
-          f"{m['anglesLoaded']:.0f} ms, every curve drawn (time to first curve) "
-          f"{m['firstCurve']:.0f} ms; drawn as min-max envelope: {m['decimated']}")  # fmt: skip
+    print(f"  from navigation start: page asked {m['requestStart']:.0f} ms, its first byte "
+          f"{m['responseStart']:.0f} ms, its last byte {m['responseEnd']:.0f} ms; the page's "
+          f"modules start {m['modules'] or 0:.0f} ms (plotly.js evaluated); DOMContentLoaded "
+          f"{m['dcl']:.0f} ms, angles in memory {m['anglesLoaded']:.0f} ms, every curve drawn "
+          f"(time to first curve) {m['firstCurve']:.0f} ms; drawn as min-max envelope: "
+          f"{m['decimated']}")  # fmt: skip
     b = m["busy"]
     print(f"  renderer main thread busy until the curves were drawn: {b['TaskDuration']:.2f} s "
           f"(script {b['ScriptDuration']:.2f} s, layout {b['LayoutDuration']:.2f} s)")  # fmt: skip

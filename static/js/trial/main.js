@@ -9,12 +9,13 @@
  * the plot's resolution. Named events are drawn on the curves and edited there (events.js).
  * The repetitions and the marker positions for the 3D view are fetched when their section
  * comes near. */
-import { whenNear } from "./common.js";
+import { mark, whenNear } from "./common.js";
 import { drawCurves } from "./curves.js";
 import { setUpEvents } from "./events.js";
 import { setUpRepetitions } from "./repetitions.js";
 import { setUpView3d } from "./view3d.js";
 
+mark("modules"); // plotly.js has been evaluated (benchmarks/bench_trial_page.py)
 const meta = JSON.parse(document.getElementById("trial-meta").textContent);
 
 drawCurves(meta).then((curves) => {
