@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kinematics.options import ProcessOptions
+
 __all__ = ["Author", "DatasetInfo", "Event", "Participant", "Recording"]
 
 #: The method: the UJI-Hand model and its adaptation to the Vicon Upper Limb model, always
@@ -178,6 +180,21 @@ class Recording:
         ``"task"``, or ``"ref1"`` / ``"ref2"`` for the session's static references (give
         them as recordings too, with their own task names, so that the tree can be
         processed again elsewhere).
+    grasp_type : int or None
+        The trial's grasp, a number of the Feix taxonomy (1 to 33); None when not recorded.
+    object_name : str
+        The object grasped, ``""`` when none.
+    repetition : int or None
+        Which repetition of its task the trial is (from 1); None when not recorded.
+    session_date : str
+        The session's date, ISO ``YYYY-MM-DD``; ``""`` when not recorded. The same for every
+        recording of a session.
+    protocol : str
+        The session's protocol, ``""`` when none; the same for every recording of a session.
+    options : ProcessOptions or None
+        The processing options the angles were computed with (side and CMC3/CMC4 as asked
+        for, maximum gap in frames, low-pass cut-off in Hz or None for off, marker-set
+        profile); None when not recorded. Only recordings with angles carry them.
     """
 
     subject: str
@@ -200,6 +217,12 @@ class Recording:
     first_frame: int = 1
     label: str = ""
     role: str = "task"
+    grasp_type: int | None = None
+    object_name: str = ""
+    repetition: int | None = None
+    session_date: str = ""
+    protocol: str = ""
+    options: ProcessOptions | None = None
 
     @property
     def n_frames(self) -> int:

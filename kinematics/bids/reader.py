@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kinematics.bids import scans as session_tables
 from kinematics.bids import tables
 from kinematics.bids.labels import bids_label
 from kinematics.bids.model import (
@@ -87,7 +88,19 @@ def _float(value: str, where: str) -> float | None:
 def read_description(root: str | Path) -> DatasetInfo:
     """The :class:`DatasetInfo` of the tree at ``root``."""
     base = Path(root)
-    d = _json(base / "dataset_description.json")
+    path = base / "dataset_description.json"
+    if not path.is_file():
+        raise KinematicsInputError(
+            f"{base}: no dataset_description.json; expected the root of a BIDS tree"
+        )
+    d = _json(path)
+    makers = [g.get("Name") for g in d.get("GeneratedBy", []) if isinstance(g, dict)]  # type: ignore[attr-defined]
+    if tables.PIPELINE_NAME not in makers:
+        raise KinematicsInputError(
+            f"{path}: GeneratedBy names {makers or 'no program'}, expected "
+            f"{tables.PIPELINE_NAME!r}; only trees written by kinematics.bids (a dataset "
+            "version's bids.zip) can be read back"
+        )
     refs = list(d.get("ReferencesAndLinks", []))  # type: ignore[call-overload]
     if refs[: len(METHOD_REFERENCES)] == list(METHOD_REFERENCES):
         refs = refs[len(METHOD_REFERENCES) :]
@@ -176,16 +189,36 @@ def iter_recording_files(root: str | Path) -> Iterator[tuple[Path, Recording]]:
     derived = base / "derivatives" / tables.PIPELINE_NAME
     for sub_id in sorted(subjects):
         sub_dir = base / sub_id
+        sessions_tsv = sub_dir / f"{sub_id}_sessions.tsv"
         sessions = {
-            r["session_id"]: r["session_code"] for r in _tsv(sub_dir / f"{sub_id}_sessions.tsv")
+            r["session_id"]: (
+                r["session_code"],
+                *session_tables.session_facts(r, f"{sessions_tsv.name} line {line}"),
+            )
+            for line, r in enumerate(_tsv(sessions_tsv), start=2)
         }
         for ses_id in sorted(sessions):
             ses_dir = sub_dir / ses_id
             scans = ses_dir / f"{sub_id}_{ses_id}_scans.tsv"
-            for scan in _tsv(scans):
+            derived_scans = derived / scans.relative_to(base)
+            options = {
+                row["filename"]: session_tables.options_of(
+                    row, f"{derived_scans.name} line {line} (derivatives)"
+                )
+                for line, row in enumerate(
+                    _tsv(derived_scans) if derived_scans.is_file() else [], start=2
+                )
+            }
+            for line, scan in enumerate(_tsv(scans), start=2):
+                code, date, protocol = sessions[ses_id]
                 try:
-                    rec = _recording(
-                        base, derived, ses_dir, scan, subjects[sub_id], sessions[ses_id]
+                    rec = _recording(base, derived, ses_dir, scan, subjects[sub_id], code)
+                    rec = replace(
+                        rec,
+                        **session_tables.trial_fields(scan, f"{scans.name} line {line}")._asdict(),
+                        session_date=date,
+                        protocol=protocol,
+                        options=options.get(scan["filename"]),
                     )
                 except KeyError as exc:
                     raise KinematicsInputError(
@@ -225,7 +258,6 @@ def _recording(
         cmc34=_text(scan["cmc34"]),
         manufacturer=str(sidecar.get("Manufacturer", "")),
         first_frame=int(scan["first_frame"]),
-        label=_text(scan["trial_label"]),
         role=scan["role"],
     )
     derived_motion = derived / motion.relative_to(base)

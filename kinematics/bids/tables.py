@@ -1,6 +1,7 @@
-"""The small files of a Motion-BIDS tree: descriptions, participants, sessions, scans,
-channels and events. Each is written from the values given, in a fixed order, so identical
-input gives identical bytes. (The large ``_motion.tsv`` files are the writer's.)
+"""The small files of a Motion-BIDS tree: descriptions, participants, channels and events
+(sessions and scans: :mod:`kinematics.bids.scans`). Each is written from the values given,
+in a fixed order, so identical input gives identical bytes. (The large ``_motion.tsv`` files
+are the writer's.)
 
 BIDS TSV files have no quoting: a tab or a line break inside a free-text cell (a trial's
 label, a description) is written as a space. Codes that name things (subjects, sessions,
@@ -59,7 +60,7 @@ def _number(value: float | None) -> str:
     return "n/a" if value is None else repr(round(float(value), 6))
 
 
-def _tsv(path: Path, header: Sequence[str], rows: Sequence[Sequence[str]]) -> Path:
+def tsv(path: Path, header: Sequence[str], rows: Sequence[Sequence[str]]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = ["\t".join(header), *("\t".join(row) for row in rows)]
     path.write_bytes(("\n".join(lines) + "\n").encode("utf-8"))
@@ -161,7 +162,6 @@ def _changes(info: DatasetInfo) -> str:
 PARTICIPANT_COLUMNS = (
     "participant_id", "code", "sex", "age", "handedness", "hand_length", "hand_breadth",
 )  # fmt: skip
-SCAN_COLUMNS = ("filename", "role", "hand", "cmc34", "first_frame", "trial_label")
 
 
 def check_participant(p: Participant) -> None:
@@ -189,27 +189,11 @@ def write_participants(root: Path, rows: Sequence[tuple[str, Participant]]) -> l
         )
         for label, p in rows
     ]
-    return [_tsv(root / "participants.tsv", PARTICIPANT_COLUMNS, table)]
-
-
-_SESSION_COLUMNS = {"session_code": {"Description": "the session's label in the lab"}}
-
-
-def write_sessions(folder: Path, sub: str, labels: Sequence[tuple[str, str]]) -> list[Path]:
-    """``sessions.tsv`` of a subject and its sidecar (BIDS allows no top-level one)."""
-    rows = [(f"ses-{label}", code_cell(code, "session code")) for label, code in labels]
-    return [
-        _tsv(folder / f"sub-{sub}_sessions.tsv", ("session_id", "session_code"), rows),
-        write_json(folder / f"sub-{sub}_sessions.json", _SESSION_COLUMNS),
-    ]
-
-
-def write_scans(folder: Path, sub: str, ses: str, rows: Sequence[tuple[str, ...]]) -> Path:
-    return _tsv(folder / f"sub-{sub}_ses-{ses}_scans.tsv", SCAN_COLUMNS, sorted(rows))
+    return [tsv(root / "participants.tsv", PARTICIPANT_COLUMNS, table)]
 
 
 def write_sidecars(root: Path) -> list[Path]:
-    """The JSON files describing the columns of participants and scans."""
+    """``participants.json``: the columns of ``participants.tsv``."""
     participants = {
         "code": {"Description": "the subject's code in the lab (the label mapping)"},
         "sex": {
@@ -230,40 +214,14 @@ def write_sidecars(root: Path) -> list[Path]:
             "Units": "mm",
         },
     }
-    scans = {
-        "role": {
-            "Description": "what the recording is in its session",
-            "Levels": {
-                "task": "a task",
-                "ref1": "static reference of the fingers (flat hand)",
-                "ref2": "static reference of the thumb",
-            },
-        },
-        "hand": {
-            "Description": "the hand recorded",
-            "Levels": {"right": "right hand", "left": "left hand"},
-        },
-        "cmc34": {
-            "Description": "how the CMC3 and CMC4 markers were obtained",
-            "Levels": {
-                "measured": "markers on the 3rd and 4th metacarpal bases were recorded",
-                "interpolated": "positions interpolated from the other hand markers",
-            },
-        },
-        "first_frame": {"Description": "frame number of the first sample in the capture"},
-        "trial_label": {"Description": "the trial's label in the lab"},
-    }
-    return [
-        write_json(root / "participants.json", participants),
-        write_json(root / "scans.json", scans),
-    ]
+    return [write_json(root / "participants.json", participants)]
 
 
 CHANNEL_COLUMNS = ("name", "component", "type", "tracked_point", "units", "description")
 
 
 def write_channels(path: Path, rows: Sequence[tuple[str, ...]]) -> Path:
-    return _tsv(path, CHANNEL_COLUMNS, rows)
+    return tsv(path, CHANNEL_COLUMNS, rows)
 
 
 def position_channels(rec: Recording) -> list[tuple[str, ...]]:
@@ -348,7 +306,7 @@ def write_events(path: Path, rec: Recording) -> list[Path]:
         for e in sorted(rec.events, key=lambda e: (e.frame, e.name))
     ]
     return [
-        _tsv(path, EVENT_COLUMNS, rows),
+        tsv(path, EVENT_COLUMNS, rows),
         write_json(
             path.with_name(path.name.replace("_events.tsv", "_events.json")), _EVENT_SIDECAR
         ),

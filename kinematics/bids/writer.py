@@ -8,12 +8,14 @@ short strings per recording.
 
 from __future__ import annotations
 
+from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from kinematics import angles as angle_dictionary
+from kinematics.bids import scans as session_tables
 from kinematics.bids import tables
 from kinematics.bids.labels import LabelMap
 from kinematics.bids.model import DatasetInfo, Participant, Recording
@@ -26,9 +28,6 @@ __all__ = ["BIDS_VERSION", "PIPELINE", "POSITION_DECIMALS", "write_bids"]
 BIDS_VERSION = "1.9.0"
 PIPELINE = "ujihand"  # derivatives/<PIPELINE>/
 POSITION_DECIMALS = 4  # decimals of every marker coordinate (0.1 micrometre)
-# scans.tsv's cmc34 column; "interpolate" is the processing option's word (report["cmc34"])
-_CMC34 = {"": "n/a", "measured": "measured", "interpolated": "interpolated",
-          "interpolate": "interpolated"}  # fmt: skip
 
 
 def write_bids(
@@ -79,7 +78,9 @@ def write_bids(
     ]
     tasks, systems = LabelMap("task"), LabelMap("tracking system")
     sessions: dict[str, LabelMap] = {label: LabelMap("session") for label, _ in by_code.values()}
+    facts: dict[str, dict[str, session_tables.SessionFacts]] = defaultdict(dict)
     scans: dict[tuple[str, str], list[tuple[str, ...]]] = {}
+    derived_scans: dict[tuple[str, str], list[tuple[str, ...]]] = {}
     stems: set[str] = set()
     events: set[str] = set()
     for rec in recordings:
@@ -91,6 +92,13 @@ def write_bids(
         sub = by_code[rec.subject][0]
         tables.code_cell(rec.session, "session code")
         ses = sessions[sub].label(rec.session)
+        given = facts[sub].setdefault(ses, session_tables.SessionFacts.of(rec))
+        if given != session_tables.SessionFacts.of(rec):
+            raise KinematicsInputError(
+                f"recording {rec.task!r} of subject {rec.subject!r}, session {rec.session!r}: "
+                f"date {rec.session_date!r} and protocol {rec.protocol!r}, expected those of "
+                f"the session's other recordings ({given.date!r}, {given.protocol!r})"
+            )
         stem = _stem(sub, ses, tasks.label(rec.task), systems.label(rec.tracking_system), rec.run)
         if stem in stems:
             raise KinematicsInputError(
@@ -110,27 +118,27 @@ def write_bids(
             events.add(tables.events_stem(stem))
         folder = Path(f"sub-{sub}") / f"ses-{ses}" / "motion"
         written += _write_raw(out / folder, stem, rec)
+        filename = f"motion/{stem}_motion.tsv"
         if rec.angle_names:
             written += _write_derived(derived / folder, stem, rec)
-        scans.setdefault((sub, ses), []).append(
-            (
-                f"motion/{stem}_motion.tsv",
-                rec.role,
-                rec.side,
-                _CMC34[rec.cmc34],
-                str(rec.first_frame),
-                tables.cell(rec.label),
-            )
-        )
+            row = session_tables.derived_scan_row(rec, filename)
+            derived_scans.setdefault((sub, ses), []).append(row)
+        scans.setdefault((sub, ses), []).append(session_tables.scan_row(rec, filename))
     # Only the participants with a recording: BIDS wants a folder for every row.
     present = [(sub, p) for sub, p in by_code.values() if sessions[sub].items()]
     written += tables.write_participants(out, sorted(present, key=lambda row: row[0]))
-    for sub, labels in sessions.items():
-        if labels.items():
-            written += tables.write_sessions(out / f"sub-{sub}", sub, labels.items())
+    for sub, of_subject in facts.items():
+        written += session_tables.write_sessions(out / f"sub-{sub}", sub, of_subject)
     for (sub, ses), rows in scans.items():
-        written.append(tables.write_scans(out / f"sub-{sub}" / f"ses-{ses}", sub, ses, rows))
+        folder = out / f"sub-{sub}" / f"ses-{ses}"
+        written.append(session_tables.write_scans(folder, sub, ses, rows))
+    for (sub, ses), rows in derived_scans.items():
+        folder = derived / f"sub-{sub}" / f"ses-{ses}"
+        written.append(session_tables.write_scans(folder, sub, ses, rows, derived=True))
     written += tables.write_sidecars(out)
+    written.append(session_tables.write_sidecar(out))
+    if derived_scans:
+        written.append(session_tables.write_sidecar(derived, derived=True))
     return sorted(written)
 
 
@@ -162,10 +170,7 @@ def _check(rec: Recording, stem: str) -> None:
         raise KinematicsInputError(f"{stem}: sampling rate {rec.sampling_hz!r} Hz, expected > 0")
     if rec.role not in ("task", "ref1", "ref2"):
         raise KinematicsInputError(f"{stem}: role {rec.role!r}, expected task, ref1 or ref2")
-    if rec.cmc34 not in _CMC34:
-        raise KinematicsInputError(
-            f"{stem}: cmc34 {rec.cmc34!r}, expected 'measured', 'interpolated' or empty"
-        )
+    session_tables.check(rec, stem)
     if rec.side not in ("right", "left"):
         raise KinematicsInputError(f"{stem}: side {rec.side!r}, expected 'right' or 'left'")
     if rec.angle_descriptions and len(rec.angle_descriptions) != k:

@@ -34,6 +34,12 @@ class Case:
     seed: int = 0
     run: int | None = None
     gap: bool = False  # a short gap in one marker, filled by the processing
+    grasp_type: int | None = None
+    object_name: str = ""
+    repetition: int | None = None
+    date: str = ""
+    protocol: str = ""
+    lowpass_hz: float | None = None
 
 
 INFO = DatasetInfo(
@@ -60,10 +66,20 @@ INFO = DatasetInfo(
 
 #: Every combination the validator must accept, in two trees.
 MAPPED = (
-    Case("P_01 Ñ", "Día 1", "grasp ball", "right", omit_cmc34=False, events=True, seed=1, gap=True),
-    Case("P02", "s1", "grasp ball", "left", omit_cmc34=True, events=False, seed=2, run=1),
-    Case("P02", "s1", "grasp ball", "left", omit_cmc34=True, events=False, seed=3, run=2),
-)
+    Case(
+        "P_01 Ñ", "Día 1", "grasp ball", "right", omit_cmc34=False, events=True, seed=1,
+        gap=True, grasp_type=1, object_name="Ball\t60 mm", repetition=1, date="2026-03-02",
+        protocol="SHAP, part 1",
+    ),
+    Case(
+        "P02", "s1", "grasp ball", "left", omit_cmc34=True, events=False, seed=2, run=1,
+        grasp_type=33, repetition=1, date="2026-03-04", lowpass_hz=6.0,
+    ),
+    Case(
+        "P02", "s1", "grasp ball", "left", omit_cmc34=True, events=False, seed=3, run=2,
+        grasp_type=33, repetition=2, date="2026-03-04",
+    ),
+)  # fmt: skip
 PLAIN = (
     Case("S1", "s1", "pinch", "right", omit_cmc34=True, events=False, seed=4),
     Case("S2", "s1", "pinch", "left", omit_cmc34=False, events=True, seed=5),
@@ -91,12 +107,11 @@ def recording(case: Case, duration_s: float = 1.0) -> Recording:
         noise_mm=0.2,
     )  # fmt: skip
     task = _with_gap(sim.task) if case.gap else sim.task
-    result = pipeline.process_session(
-        sim.ref1, sim.ref2, [task], pipeline.ProcessOptions(cmc34="auto", max_gap=10)
-    )
+    options = pipeline.ProcessOptions(cmc34="auto", max_gap=10, lowpass_hz=case.lowpass_hz)
+    result = pipeline.process_session(sim.ref1, sim.ref2, [task], options)
     n = sim.task.n_frames
     events = (Event("grasp start", n // 4), Event("release", 3 * n // 4)) if case.events else ()
-    return recording_from_task(
+    rec = recording_from_task(
         result.tasks[0],
         subject=case.subject,
         session=case.session,
@@ -108,12 +123,21 @@ def recording(case: Case, duration_s: float = 1.0) -> Recording:
         events=events,
         label=f"{case.task}, seed {case.seed}",
     )
+    return replace(
+        rec,
+        grasp_type=case.grasp_type,
+        object_name=case.object_name,
+        repetition=case.repetition,
+        session_date=case.date,
+        protocol=case.protocol,
+        options=options,
+    )
 
 
 def reference(case: Case) -> Recording:
     """The case's Ref1 capture as a recording of markers only (no derived angles)."""
     sim = simulate_session(seed=case.seed, hand=case.hand, omit_cmc34=case.omit_cmc34)
-    return recording_from_capture(
+    rec = recording_from_capture(
         sim.ref1,
         subject=case.subject,
         session=case.session,
@@ -121,6 +145,7 @@ def reference(case: Case) -> Recording:
         role="ref1",
         side=case.hand,
     )
+    return replace(rec, session_date=case.date, protocol=case.protocol)
 
 
 def _with_gap(capture: Capture) -> Capture:

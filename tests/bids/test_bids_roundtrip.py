@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import pytest
 from kinematics.angles import BY_NAME
 from kinematics.bids import Recording, read_bids, write_bids
 from kinematics.errors import KinematicsInputError
+from kinematics.options import ProcessOptions
 from kinematics.precision import ANGLE_DECIMALS, round_values
 
 CASES = bids_cases.MAPPED + bids_cases.PLAIN[1:]
@@ -69,6 +71,10 @@ def test_reading_back_gives_every_recording_at_the_written_precision(tmp_path, w
         same = ("side", "cmc34", "sampling_hz", "tracking_system", "manufacturer")
         assert [getattr(back, f) for f in same] == [getattr(rec, f) for f in same]
         assert (back.first_frame, back.label, back.role) == (rec.first_frame, rec.label, "task")
+        trial = ("grasp_type", "repetition", "session_date", "protocol", "options")
+        assert [getattr(back, f) for f in trial] == [getattr(rec, f) for f in trial]
+        # a tab cannot be written in a TSV cell: it comes back as a space
+        assert back.object_name == rec.object_name.replace("\t", " ")
         # each channel says what a positive value means, in the dictionary's words
         signs = [BY_NAME[a].sign for a in back.angle_names]
         assert all(s in d for s, d in zip(signs, back.angle_descriptions, strict=True))
@@ -168,3 +174,83 @@ def test_the_processing_options_word_for_interpolated_cmc34_is_taken(tmp_path, w
     rec = Recording(**{**written[0].__dict__, "cmc34": "interpolate"})
     _write(tmp_path / "bids", [rec])
     assert read_bids(tmp_path / "bids")[2][0].cmc34 == "interpolated"
+
+
+def test_the_trial_and_session_metadata_are_in_the_scans_and_sessions_tables(tmp_path, written):
+    _write(tmp_path / "bids", written)
+    rows = [
+        line.split("\t")
+        for path in sorted((tmp_path / "bids").glob("sub-P02/ses-*/*_scans.tsv"))
+        for line in path.read_text(encoding="utf-8").splitlines()
+    ]
+    assert rows[0][-3:] == ["grasp_type", "object", "repetition"]
+    assert [r[-3:] for r in rows[1:]] == [["33", "n/a", "1"], ["33", "n/a", "2"]]
+    sessions = (tmp_path / "bids" / "sub-P02" / "sub-P02_sessions.tsv").read_text()
+    assert sessions.splitlines() == [
+        "session_id\tsession_code\tdate\tprotocol",
+        "ses-s1\ts1\t2026-03-04\tn/a",
+    ]
+    derived = next((tmp_path / "bids" / "derivatives").glob("ujihand/sub-P02/ses-s1/*_scans.tsv"))
+    assert derived.read_text().splitlines()[:2] == [
+        "filename\tside\tcmc34\tmax_gap\tlowpass_hz\tprofile",
+        "motion/sub-P02_ses-s1_task-graspballx12ba85b7_tracksys-vicon_run-1_motion.tsv"
+        "\tauto\tauto\t10\t6.0\tn/a",
+    ]
+
+
+def test_a_reference_reads_back_without_processing_options(tmp_path):
+    cases = bids_cases.MAPPED[:1]
+    root = tmp_path / "bids"
+    write_bids(
+        root,
+        bids_cases.INFO,
+        bids_cases.participants(cases),
+        bids_cases.recordings(cases, references=True),
+    )
+    by_role = {r.role: r for r in read_bids(root)[2]}
+    assert by_role["ref1"].options is None and by_role["task"].options is not None
+    assert by_role["ref1"].session_date == by_role["task"].session_date == "2026-03-02"
+    assert by_role["ref1"].grasp_type is None and by_role["task"].grasp_type == 1
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"grasp_type": 34}, "grasp type 34, expected a Feix number 1 to 33"),
+        ({"repetition": 0}, "repetition 0, expected 1 or more"),
+        ({"session_date": "2.3.2026"}, "date '2.3.2026', expected YYYY-MM-DD"),
+        ({"options": ProcessOptions(max_gap=-1)}, "max_gap .* must be a whole number"),
+    ],
+)
+def test_it_refuses_trial_values_it_cannot_write(tmp_path, written, change, message):
+    bad = Recording(**{**written[0].__dict__, **change})
+    with pytest.raises(KinematicsInputError, match=message):
+        _write(tmp_path / "bids", [bad])
+
+
+def test_it_refuses_two_dates_for_one_session(tmp_path, written):
+    run2 = Recording(**{**written[2].__dict__, "session_date": "2026-03-05"})
+    with pytest.raises(KinematicsInputError, match="expected those of the session's other"):
+        _write(tmp_path / "bids", [written[1], run2])
+
+
+def test_a_tree_another_program_wrote_is_refused_naming_its_description(tmp_path, written):
+    _write(tmp_path / "bids", written[:1])
+    description = tmp_path / "bids" / "dataset_description.json"
+    content = json.loads(description.read_text())
+    content["GeneratedBy"] = [{"Name": "fMRIPrep"}]
+    description.write_text(json.dumps(content))
+    with pytest.raises(
+        KinematicsInputError, match=r"GeneratedBy names \['fMRIPrep'\], expected 'ujihand'"
+    ):
+        read_bids(tmp_path / "bids")
+
+
+def test_a_bad_option_in_the_derived_scans_is_refused_naming_the_line(tmp_path, written):
+    _write(tmp_path / "bids", written[1:2])
+    derived = next((tmp_path / "bids" / "derivatives").rglob("*_scans.tsv"))
+    derived.write_text(derived.read_text().replace("\t10\t6.0\t", "\tten\t6.0\t"))
+    with pytest.raises(
+        KinematicsInputError, match=r"_scans.tsv line 2 \(derivatives\): max_gap 'ten'"
+    ):
+        read_bids(tmp_path / "bids")
