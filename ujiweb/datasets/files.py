@@ -25,6 +25,7 @@ import tempfile
 import zipfile
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -223,19 +224,28 @@ def _recordings(pins: list[VersionPin], codes: dict[int, str]) -> Iterator[bids.
         if same_day[(session.subject_id, session.date)] > 1:
             label += f" {str(session.public_id)[:8]}"
         resolved = (result.qc or {}).get("resolved", {})
+        common = {
+            "subject": codes[session.subject.pk],
+            "session": label,
+            "side": resolved.get("side") or session.side,
+            "cmc34": resolved.get("cmc34", ""),
+            "tracking_system": "mocap",
+        }
+        facts = {"session_date": session.date.isoformat(), "protocol": session.protocol}
         if session.pk not in references_written:
             # Ref1 and Ref2 of the run the results came from, so that another installation
             # can process the imported tasks again.
             references_written.add(session.pk)
-            yield from _references(
-                result.run,
-                subject=codes[session.subject.pk],
-                session=label,
-                side=resolved.get("side") or session.side,
-                cmc34=resolved.get("cmc34", ""),
-            )
+            for k, (role, name) in enumerate(zip(("ref1", "ref2"), REFERENCES, strict=True)):
+                capture = _input_capture(result.run, result.run.inputs[k], k)
+                yield replace(
+                    bids.recording_from_capture(
+                        capture, task_name=name, role=role, label=name, **common
+                    ),
+                    **facts,
+                )
         with result.angles.file.open("rb") as fh:
-            data = angle_files.read_angle_table(fh.read())
+            data = angle_files.read_angle_table(fh.read(), markers=False)
         events = [
             bids.Event(e.name, int(e.frame) - int(data.frames[0]))
             for e in TrialEvent.objects.filter(trial_id=pin.trial_id).order_by("frame", "name")
@@ -243,51 +253,43 @@ def _recordings(pins: list[VersionPin], codes: dict[int, str]) -> Iterator[bids.
         ]
         flags = data.quality_flags
         n = data.values.shape[0]
-        yield bids.Recording(
-            subject=codes[session.subject.pk],
-            session=label,
-            task=task,
-            run=run,
-            tracking_system="mocap",
-            sampling_hz=float(data.rate_hz),
-            marker_names=tuple(data.marker_names),
-            positions=np.asarray(data.markers, dtype=np.float64),
+        # The markers as measured (the task's upload the run read), not the run's gap-filled
+        # and filtered ones: processed again with the recorded options, they give the angles.
+        capture = _input_capture(result.run, _task_input(result.run, pin), len(result.run.inputs))
+        markers = bids.recording_from_capture(capture, task_name=task, run=run, **common)
+        yield replace(
+            markers,
             angle_names=tuple(data.names),
             angles=data.values,
             filled=data.filled,
             quality_flags=np.zeros(n, np.uint8) if flags is None else np.asarray(flags, np.uint8),
             events=tuple(events),
-            side=resolved.get("side") or session.side,
-            cmc34=resolved.get("cmc34", ""),
             first_frame=int(data.first_frame),
             label=pin.trial.label,
+            grasp_type=pin.trial.grasp_type,
+            object_name=pin.trial.object_name,
+            repetition=pin.trial.repetition,
+            options=result.run.process_options(),
+            **facts,
         )
 
 
-def _references(run, *, subject: str, session: str, side: str, cmc34: str):
-    """The run's Ref1 and Ref2 as marker-only recordings, read from the stored uploads the run
-    read (``run.inputs`` lists ref1, ref2, then the tasks)."""
-    stored = {
-        str(f.public_id): f
-        for f in StoredFile.objects.filter(public_id__in=[i["file"] for i in run.inputs[:2]])
-    }
-    roles = ("ref1", "ref2")
-    for k, (item, role, name) in enumerate(zip(run.inputs[:2], roles, REFERENCES, strict=True)):
-        # the run's inputs are protected from deletion while its results exist
-        with tempfile.TemporaryDirectory() as directory:
-            path = studies_files.fetch(stored[item["file"]], Path(directory), prefix=f"{k:02d}")
-            capture = read_untrusted(path, name=item["name"])
-        yield bids.recording_from_capture(
-            capture,
-            subject=subject,
-            session=session,
-            task_name=name,
-            side=side,
-            role=role,
-            cmc34=cmc34,
-            tracking_system="mocap",
-            label=name,
-        )
+def _task_input(run, pin: VersionPin) -> dict:
+    """The entry of ``run.inputs`` that is the pinned trial's capture."""
+    trial = str(pin.trial.public_id)
+    found = next((i for i in run.inputs[2:] if i.get("trial") == trial), None)
+    if found is None:
+        raise ValueError(f"run {run.public_id} read no capture of trial {trial}")
+    return found
+
+
+def _input_capture(run, item: dict, k: int):
+    """One of the stored uploads the run read, read again (the run's inputs are protected
+    from deletion while its results exist)."""
+    stored = StoredFile.objects.get(public_id=item["file"])
+    with tempfile.TemporaryDirectory() as directory:
+        path = studies_files.fetch(stored, Path(directory), prefix=f"{k:02d}")
+        return read_untrusted(path, name=item["name"])
 
 
 REFERENCES = ("Ref1", "Ref2")
