@@ -52,8 +52,9 @@ def parse_args() -> argparse.Namespace:
     return p.parse_args()
 
 
-def configure(args, work: Path) -> str | None:
-    """Environment of this process and of gunicorn; returns the database to drop."""
+def configure(args, work: Path, prefix: str = "ujiweb_bench") -> str | None:
+    """Environment of this process and of gunicorn; returns the database to drop (named
+    ``<prefix>_<8 hex digits>``)."""
     os.environ.update(
         {
             "DJANGO_SETTINGS_MODULE": "ujiweb.settings",
@@ -68,7 +69,7 @@ def configure(args, work: Path) -> str | None:
     if args.postgres:
         import psycopg
 
-        name = f"ujiweb_bench_{uuid.uuid4().hex[:8]}"
+        name = f"{prefix}_{uuid.uuid4().hex[:8]}"
         with psycopg.connect(f"{args.postgres.rstrip('/')}/postgres", autocommit=True) as c:
             c.execute(f'CREATE DATABASE "{name}"')
         os.environ["DATABASE_URL"] = f"{args.postgres.rstrip('/')}/{name}"

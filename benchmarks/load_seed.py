@@ -69,10 +69,11 @@ def _process_template(lab, user, work: Path, seed: int, trial_seconds: float):
     return session
 
 
-def _copy_session(template, subject, day: int, visibility: str, copies: list):
+def _copy_session(template, subject, day: int, visibility: str, copies: list, specs=None):
     """Rows of one more processed session of ``subject`` shaped like ``template``: every task
-    of ``TASKS`` ``REPETITIONS`` times, a succeeded run with the template's report and model,
-    each trial's result with the template's files and summaries."""
+    of ``TASKS`` ``REPETITIONS`` times (or the ``(label, grasp, object, repetition)`` of
+    ``specs``), a succeeded run with the template's report and model whose inputs are the
+    template's files, each trial's result with the template's files and summaries."""
     from ujiweb.processing.models import AngleSummary, ProcessingRun, RunStatus, TrialResult
     from ujiweb.studies.models import Session, Trial
 
@@ -87,6 +88,26 @@ def _copy_session(template, subject, day: int, visibility: str, copies: list):
         ref2=template.ref2,
         visibility=visibility,
     )
+    task_file = template.trials.get().file
+    if specs is None:
+        specs = [(label, grasp, obj, rep) for label, grasp, obj in TASKS
+                 for rep in range(1, REPETITIONS + 1)]  # fmt: skip
+    trials = Trial.objects.bulk_create(
+        [
+            Trial(
+                session=session,
+                position=i,
+                file=task_file,
+                label=label,
+                grasp_type=grasp,
+                object_name=obj,
+                repetition=rep,
+            )
+            for i, (label, grasp, obj, rep) in enumerate(specs)
+        ]
+    )
+    # the run read the template's files, one task input per trial (as queue_run records them)
+    inputs = run0.inputs[:2] + [{**run0.inputs[2], "trial": str(t.public_id)} for t in trials]
     run = ProcessingRun.objects.create(
         session=session,
         status=RunStatus.SUCCEEDED,
@@ -94,7 +115,7 @@ def _copy_session(template, subject, day: int, visibility: str, copies: list):
         stage="Done",
         parameters=run0.parameters,
         code_version=run0.code_version,
-        inputs=run0.inputs,
+        inputs=inputs,
         input_checksums=run0.input_checksums,
         timings=run0.timings,
         attempts=1,
@@ -104,24 +125,6 @@ def _copy_session(template, subject, day: int, visibility: str, copies: list):
         model_file=run0.model_file,
         verdict=run0.verdict,
         verdict_reasons=run0.verdict_reasons,
-    )
-    trials = Trial.objects.bulk_create(
-        [
-            Trial(
-                session=session,
-                position=i,
-                file=template.trials.get().file,
-                label=label,
-                grasp_type=grasp,
-                object_name=obj,
-                repetition=rep,
-            )
-            for i, (label, grasp, obj, rep) in enumerate(
-                (label, grasp, obj, rep)
-                for label, grasp, obj in TASKS
-                for rep in range(1, REPETITIONS + 1)
-            )
-        ]
     )
     results = TrialResult.objects.bulk_create(
         [

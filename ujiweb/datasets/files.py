@@ -303,12 +303,20 @@ def _one_per_session(pins: list[VersionPin]) -> list[VersionPin]:
     return list({p.session_id: p for p in pins}.values())
 
 
+#: Deflate level of bids.zip. The tree is numbers as text; level 1 deflates it with a sixth of
+#: the CPU of zlib's default (6), to a file about 17 % larger (benchmarks/bench_dataset_build.py).
+ZIP_LEVEL = 1
+
+
 def zip_folder(folder: Path, target: Path, stamp: tuple) -> None:
     """``folder``'s files in ``target``, sorted by path, every entry dated ``stamp``."""
     with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as z:
         for path in sorted(p for p in folder.rglob("*") if p.is_file()):
             info = zipfile.ZipInfo(str(path.relative_to(folder)), date_time=stamp)
             info.compress_type = zipfile.ZIP_DEFLATED
+            # ZipFile.open takes the level of an entry given as ZipInfo from this attribute
+            # (public as ``compress_level`` from Python 3.13)
+            info._compresslevel = ZIP_LEVEL  # type: ignore[attr-defined]
             info.external_attr = 0o644 << 16
             with path.open("rb") as src, z.open(info, "w") as dst:
                 for chunk in iter(lambda: src.read(1 << 20), b""):
