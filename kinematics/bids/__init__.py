@@ -20,11 +20,13 @@ Raw data, at the root
                                    ``hand_breadth`` (mm)
     ``participants.tsv`` lists only the participants with a recording (BIDS wants a folder
     for each row); ``scans.json`` describes the columns of every ``scans.tsv``
-    ``sub-<sub>/sub-<sub>_sessions.tsv`` + ``.json``  ``session_id`` and ``session_code``
-                                   (the mapping)
+    ``sub-<sub>/sub-<sub>_sessions.tsv`` + ``.json``  ``session_id``, ``session_code``
+                                   (the mapping), ``date`` (YYYY-MM-DD), ``protocol``
     ``sub-<sub>/ses-<ses>/sub-<sub>_ses-<ses>_scans.tsv``  one row per recording:
                                    ``filename``, ``role`` (task, ref1, ref2), ``hand``
-                                   (right/left), ``cmc34``, ``first_frame``, ``trial_label``
+                                   (right/left), ``cmc34``, ``first_frame``, ``trial_label``,
+                                   ``grasp_type`` (Feix 1-33), ``object``, ``repetition``
+                                   (:mod:`kinematics.bids.scans`)
     ``.../motion/<stem>_motion.tsv``  marker positions, no header: per marker three ``POS``
                                    channels (x, y, z), mm, 4 decimals, ``n/a`` where missing
     ``.../motion/<stem>_channels.tsv``  name, component, type, tracked_point (the marker),
@@ -40,6 +42,10 @@ Raw data, at the root
 
 Derived angles, in ``derivatives/ujihand/`` (a BIDS derivative dataset of its own)
     ``dataset_description.json``   DatasetType derivative, GeneratedBy (name, version)
+    ``sub-<sub>/ses-<ses>/sub-<sub>_ses-<ses>_scans.tsv``  per derived recording the
+                                   processing options of its angles: ``side``, ``cmc34``,
+                                   ``max_gap`` (frames), ``lowpass_hz`` (Hz, n/a: off),
+                                   ``profile``; described in the derivative's ``scans.json``
     ``.../motion/<stem>_motion.tsv``  per angle a ``JNTANG`` channel (component n/a, deg,
                                    tracked_point the joint, 4 decimals =
                                    :data:`kinematics.precision.ANGLE_DECIMALS`), then per

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import replace
 
 import bids_cases
 import numpy as np
@@ -29,10 +30,17 @@ def exported(request, tmp_path_factory):
     recs = [
         recording_from_capture(sim.ref1, task_name="Ref1", role="ref1", **common),
         recording_from_capture(sim.ref2, task_name="Ref2", role="ref2", **common),
-        recording_from_task(
-            result.tasks[0], task_name="grasp", cmc34=str(result.report["cmc34"]), **common
+        replace(
+            recording_from_task(
+                result.tasks[0], task_name="grasp", cmc34=str(result.report["cmc34"]), **common
+            ),
+            grasp_type=9,
+            object_name="Coin",
+            repetition=2,
+            options=OPTIONS,
         ),
     ]
+    recs = [replace(r, session_date="2026-04-01", protocol="SHAP") for r in recs]
     root = tmp_path_factory.mktemp("tree") / "bids"
     write_bids(root, bids_cases.INFO, [Participant("Sujeto 1", sex="F")], iter(recs))
     return root, result
@@ -68,6 +76,8 @@ def test_the_imported_angles_are_the_exported_ones(exported, tmp_path):
     index = json.loads((tmp_path / "out" / "dataset.json").read_text(encoding="utf-8"))
     task = next(r for r in index["recordings"] if r["role"] == "task")
     assert task["subject"] == "Sujeto 1" and task["session"] == "día 1"
+    trial = ("grasp_type", "object_name", "repetition", "session_date", "protocol", "options")
+    assert [task[k] for k in trial] == [9, "Coin", 2, "2026-04-01", "SHAP", OPTIONS.values()]
     assert index["participants"][0]["code"] == "Sujeto 1"
     assert index["dataset"]["licence_spdx"] == "CC-BY-4.0"
     # the same table the library writes for the task, byte for byte
