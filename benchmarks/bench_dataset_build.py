@@ -14,7 +14,8 @@ Prints, without asserting anything:
   CPU seconds (user + system, from ``/proc``) during it;
 - the same for its Motion-BIDS part (the stage "Writing the Motion-BIDS tree" until the
   next), from the stages the build records, polled every 20 ms;
-- the worker's peak resident memory (``VmHWM``) before and after the build;
+- the worker's peak resident memory (``VmHWM``) before and after the build, and the largest
+  resident memory seen in each stage of the build;
 - the bytes of the version's files, of ``bids.zip`` and of the tree inside it, and the bytes
   the worker wrote (``wchar`` of ``/proc/<pid>/io``: temporary tree, zip and stored files);
 - the load average.
@@ -153,9 +154,12 @@ def measure(user, lab, work: Path, worker: subprocess.Popen):
     cpu0 = proc_cpu(pid)
     version = services.freeze(user=user, dataset=dataset)  # sent on commit
     stages: dict[str, tuple[float, float]] = {}
+    resident: dict[str, float] = {}  # the largest resident memory seen in each stage, MB
     while True:
         v = DatasetVersion.objects.filter(pk=version.pk).values("build_stage", "build_status").get()
         stages.setdefault(v["build_stage"], (time.perf_counter(), proc_cpu(pid)))
+        rss = proc_field(pid, "VmRSS") / 1024
+        resident[v["build_stage"]] = max(resident.get(v["build_stage"], 0.0), rss)
         if v["build_status"] in ("ready", "failed"):
             break
         time.sleep(0.02)
@@ -190,6 +194,8 @@ def measure(user, lab, work: Path, worker: subprocess.Popen):
         f"worker peak resident memory: {hwm_before:.0f} MB before the build, "
         f"{proc_field(pid, 'VmHWM') / 1024:.0f} MB after"
     )
+    for stage, mb in resident.items():
+        print(f"  largest resident memory seen while {stage!r}: {mb:.0f} MB")
     print(f"load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return version
 
