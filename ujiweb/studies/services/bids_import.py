@@ -36,6 +36,8 @@ from kinematics.bids import Participant, Recording
 from kinematics.bids.captures import write_markers
 from kinematics.bids.reader import iter_recording_files, read_description, read_participants
 from kinematics.options import ProcessOptions
+from ujiweb.access import policy
+from ujiweb.access.policy import Action
 from ujiweb.events import services as events
 from ujiweb.events.models import NAME_PATTERN, NAME_RULE
 from ujiweb.labs.models import Lab
@@ -92,8 +94,10 @@ def import_tree(
     manager of it); see the module docstring.
 
     Raises KinematicsInputError (naming the file) when the tree is not one
-    :mod:`kinematics.bids` wrote; refusals of single sessions are in the report.
+    :mod:`kinematics.bids` wrote, PermissionDenied when ``user`` may not upload in ``lab``;
+    refusals of single sessions are in the report.
     """
+    policy.require(user, Action.CONTRIBUTE, lab)
     info = read_description(root)
     participants = {p.code: p for p in read_participants(root)}
     report = ImportReport(dataset=info.name)
