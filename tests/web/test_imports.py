@@ -94,6 +94,8 @@ def layer_of(module: str) -> str:
         return "reads"  # the cohort queries and their exports: SQL and streams, no writes
     if leaf in ("selectors", "files", "formats", "bundle", "limits", "checks"):
         return "reads"
+    if module == "ujiweb.processing.curves":
+        return "reads"  # a result's stored curves, filled on first read: derived, never edited
     if leaf in ("services", "deletion", "worker", "runner", "tasks", "sweep") or (
         "services" in parts[:-1]
     ):

@@ -128,7 +128,9 @@ def _read(sql: str, params: Sequence, columns: list[tuple[str, str]]) -> pa.Tabl
             {n: arrow_array(list(v), t) for (n, t), v in zip(columns, values, strict=True)}
         )
     connection.ensure_connection()
-    return _parse(_fetch_bytes(connection.connection, _text_sql(sql, columns), params), columns)
+    with connection.wrap_database_errors:  # psycopg's errors as Django's, as its cursors do
+        text = _fetch_bytes(connection.connection, _text_sql(sql, columns), params)
+    return _parse(text, columns)
 
 
 def _text_sql(sql: str, columns: list[tuple[str, str]]) -> str:
@@ -163,13 +165,16 @@ def prefetched(fetch: Callable[[T], R], items: Sequence[T]) -> Iterator[R]:
     while the caller works on the last (at most one ahead): the database prints a block
     while this thread parses or writes the one before (psycopg leaves Python's lock while
     it waits). ``fetch`` must touch only what it is given (never Django's connection, which
-    is the thread's own). Leaving early waits for the query under way."""
+    is the thread's own). Leaving early waits for the query under way. A database error of
+    ``fetch`` is raised here as Django's (``django.db.OperationalError``...), as Django's own
+    cursors raise them: the retries of the dataset builds and the API's 503 expect those."""
     if not items:
         return
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="cohort-read") as pool:
         pending = pool.submit(fetch, items[0])
         for i in range(len(items)):
-            got = pending.result()
+            with connection.wrap_database_errors:
+                got = pending.result()
             if i + 1 < len(items):
                 pending = pool.submit(fetch, items[i + 1])
             yield got

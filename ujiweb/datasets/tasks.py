@@ -109,16 +109,31 @@ def build_version(self, version_id: int, failures: int = 0, resume: str | None =
         raise
 
 
+#: A build's time limit: this much per trial of the version on top of a run's base limit
+#: (``UJIWEB_RUN_TIME_LIMIT_BASE_SECONDS``). A build of 100 one-minute trials takes about
+#: 1.2 s per trial on 2 cores (``benchmarks/bench_dataset_build.py``). Past its limit a stuck
+#: build no longer renews its lease, so the sweep hands it to another worker.
+BUILD_SECONDS_PER_TRIAL = 10.0
+
+
+def build_time_limit(version: DatasetVersion) -> float:
+    """Seconds a build of ``version`` may hold its lease."""
+    trials = version.pins.count()
+    return settings.UJIWEB_RUN_TIME_LIMIT_BASE_SECONDS + BUILD_SECONDS_PER_TRIAL * trials
+
+
 def _build(claim: BuildClaim) -> str:
     version = DatasetVersion.objects.select_related("dataset__lab").get(pk=claim.version_id)
     lab = version.dataset.lab
     folder_name = f"datasets/{version.dataset.public_id}/v{version.number}/{claim.token}"
     what = f"dataset version {claim.version_id}"
     saved: list[str] = []
+    recorded = False
+    renew = functools.partial(worker.renew_build_lease, claim)
     try:
         with (
             storage.staging_dir() as tmp,
-            Lease(functools.partial(worker.renew_build_lease, claim), what=what) as lease,
+            Lease(renew, what=what, until_s=build_time_limit(version)) as lease,
         ):
 
             def progress(fraction: float, stage: str) -> None:
@@ -138,8 +153,10 @@ def _build(claim: BuildClaim) -> str:
                 stored.append((path, name, size, digest))
             if not worker.record_build(claim, stored):
                 raise ClaimLost(f"{what}: overtaken before its files were recorded")
+            recorded = True
     except BaseException:
-        storage.delete_quietly(saved)
+        if not recorded:  # once recorded, the files are the version's: never remove them
+            storage.delete_quietly(saved)
         raise
     return "built"
 

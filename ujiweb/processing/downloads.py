@@ -53,10 +53,10 @@ def bundle_download(user, run: ProcessingRun, *, via: str) -> FileResponse:
     )
 
 
-#: An answer that may change (the newest result of a trial) is checked with the server each
-#: time, by its ETag; one pinned to a run never changes.
+#: Every answer is checked with the server each time, by its ETag (a 304 costs no body):
+#: even one pinned to a run, whose bytes never change, since the reader's right to them can
+#: end (sharing withdrawn, the session deleted) and every export is recorded.
 REVALIDATE = "private, no-cache"
-IMMUTABLE = "private, max-age=31536000, immutable"
 
 
 def series_download(
@@ -67,19 +67,18 @@ def series_download(
     fmt: str,
     media_type: str,
     filename: str | None,
-    pinned: bool,
     via: str,
 ) -> HttpResponse:
     """A result's stored series form (``processing.series``) as it was stored.
 
     Its ETag is the SHA-256 of the bytes; a request whose ``If-None-Match`` names it is
     answered 304 with no body, and is not recorded (the client has the bytes already). A
-    gzipped form goes with ``Content-Encoding: gzip``. ``pinned``: the request named the run,
-    so the answer never changes and may be kept; otherwise it is checked each time.
+    gzipped form goes with ``Content-Encoding: gzip``. Every answer is revalidated
+    (:data:`REVALIDATE`), one naming the run too.
     """
     head = HttpResponse(content_type=media_type)
     head["ETag"] = f'"{stored.sha256}"'
-    head["Cache-Control"] = IMMUTABLE if pinned else REVALIDATE
+    head["Cache-Control"] = REVALIDATE
     if stored.form.endswith(".gz"):
         head["Content-Encoding"] = "gzip"
     if filename is not None:
@@ -91,6 +90,8 @@ def series_download(
         return answer
     audit.angles_exported(request.user, result, angles=stored.angles, fmt=fmt, via=via)
     response = FileResponse(stored.file.open("rb"), content_type=media_type)
+    if filename is None:  # not the storage's name (``angles.v1.json.gz``) for "Save as"
+        del response["Content-Disposition"]
     for name, value in head.items():
         if name != "Content-Type":
             response[name] = value

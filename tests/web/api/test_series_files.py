@@ -8,6 +8,7 @@ import gzip
 
 import pytest
 from django.core.files.storage import default_storage
+from django.db import IntegrityError, connection
 
 from ujiweb.audit.models import AuditAction, AuditEvent
 from ujiweb.labs import services as labs
@@ -82,10 +83,11 @@ def test_a_request_naming_the_etag_gets_304_without_a_body_or_an_audit_record(ap
     assert other.status_code == 200 and other.getvalue() and exports.count() == 2
 
 
-def test_an_answer_pinned_to_a_run_may_be_kept(api, trial):
+def test_an_answer_pinned_to_a_run_is_checked_with_the_server_too(api, trial):
+    # Its bytes never change, but the reader's right to them can end: never kept unchecked.
     run = trial.results.get().run
     response = api.get(url_of(trial), {"format": "parquet", "run": str(run.public_id)})
-    assert response["Cache-Control"] == "private, max-age=31536000, immutable"
+    assert response["Cache-Control"] == "private, no-cache"
 
 
 def test_a_rerun_is_served_from_new_files_and_the_earlier_run_keeps_its_own(
@@ -145,3 +147,40 @@ def test_a_form_two_requests_stored_at_once_keeps_one_file(user, trial):
     assert late.pk == kept.pk and late.file.name == kept.file.name
     folder = kept.file.name.rsplit("/", 1)[0]
     assert default_storage.listdir(folder)[1] == [kept.file.name.rsplit("/", 1)[1]]
+
+
+def test_a_stored_file_gone_missing_is_built_again(api, user, trial):
+    result = trial.results.get()
+    first = api.get(url_of(trial), {"format": "json"}, HTTP_ACCEPT_ENCODING="identity")
+    kept = SeriesFile.objects.get(result=result, form="json")
+    default_storage.delete(kept.file.name)  # a storage restored without the series folders
+    again = api.get(url_of(trial), {"format": "json"}, HTTP_ACCEPT_ENCODING="identity")
+    assert again.status_code == 200 and again.getvalue() == first.getvalue()
+    assert again["ETag"] == first["ETag"]
+    assert default_storage.exists(SeriesFile.objects.get(result=result, form="json").file.name)
+    # The JSON is shown, not saved under the storage's file name.
+    assert "Content-Disposition" not in again
+
+
+def test_bytes_whose_row_cannot_be_written_are_removed(user, trial):
+    result = trial.results.get()
+    body = built_now(user, result, "arrow")
+    # The session deleted while its series was being built: the result's row is gone, and
+    # the row's reference is checked at once (as outside this test's transaction).
+    type(result).objects.filter(pk=result.pk).delete()
+    with connection.cursor() as cursor:
+        cursor.execute("SET CONSTRAINTS ALL IMMEDIATE")
+    with pytest.raises(IntegrityError):
+        series._store(result, 1, SeriesForm.ARROW, body)
+    folder = f"runs/{result.run.public_id}/series/{result.public_id}"
+    assert not any(folder in name for name in _stored_names())
+
+
+def _stored_names() -> list[str]:
+    found, stack = [], [""]
+    while stack:
+        here = stack.pop()
+        dirs, names = default_storage.listdir(here)
+        found += [f"{here}/{n}".lstrip("/") for n in names]
+        stack += [f"{here}/{d}".lstrip("/") for d in dirs]
+    return found

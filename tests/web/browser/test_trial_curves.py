@@ -117,12 +117,30 @@ AT_TIME = """(t) => {
 }"""
 
 
+#: Keeps the time (s) of the sample Plotly last hovered in ``window.hoveredAt``.
+WATCH_HOVER = """() => {
+    const gd = document.getElementById('plot-curves');
+    window.hoveredAt = null;
+    if (!gd.dataset.hoverWatched) {
+        gd.dataset.hoverWatched = 'true';
+        gd.on('plotly_hover', (ev) => { window.hoveredAt = ev.points[0].x; });
+    }
+}"""
+#: Whether the hovered sample is within 2 pixels of time t.
+HOVERED_NEAR = """(t) => {
+    const xa = document.getElementById('plot-curves')._fullLayout.xaxis;
+    return window.hoveredAt !== null && Math.abs(xa.l2p(window.hoveredAt) - xa.l2p(t)) <= 2;
+}"""
+
+
 def _click_curve_at(page, t: float) -> None:
     point = page.evaluate(AT_TIME, t)
+    page.evaluate(WATCH_HOVER)
     page.mouse.move(point["x"] - 5, point["y"])
     page.mouse.move(point["x"], point["y"])
-    # Plotly reports a click on the points it hovers: wait for the hover label first.
-    page.wait_for_selector("#plot-curves .hoverlayer .legend, #plot-curves .hoverlayer .hovertext")
+    # Plotly reports a click on the points it hovers, and it throttles its hover events:
+    # wait until the hover has caught up with the pointer (not the move before it).
+    page.wait_for_function(HOVERED_NEAR, arg=t)
     page.mouse.down()
     page.mouse.up()
 

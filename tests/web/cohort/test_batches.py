@@ -85,3 +85,21 @@ def test_curve_batches_hold_the_rows_of_the_json_pages(cohort, per_batch):
     assert len(got) == len(want) == plan.count > 0
     for a, b in zip(got, want, strict=True):
         assert a == {k: plain(v) for k, v in b.items()}
+
+
+def test_a_database_error_while_reading_ahead_is_raised_as_djangos():
+    """The read-ahead thread's psycopg errors reach the caller as Django's, which the
+    dataset builds retry and the API answers with a 503."""
+    import psycopg
+    from django.db import OperationalError
+
+    def fetch(item):
+        if item == 2:
+            raise psycopg.OperationalError("server closed the connection unexpectedly")
+        return item
+
+    got = []
+    with pytest.raises(OperationalError, match="server closed"):
+        for value in batches.prefetched(fetch, [1, 2, 3]):
+            got.append(value)
+    assert got == [1]

@@ -216,7 +216,6 @@ class TrialViewSet(ApiViewSet):
                 fmt=fmt,
                 media_type=formats.MEDIA_TYPES[SeriesForm(fmt)],
                 filename=None if fmt == "json" else f"{result.name}_angles.{fmt}",
-                pinned=self.params().uuid("run") is not None,
                 via="api",
             )
         try:

@@ -62,7 +62,10 @@ def whole_series(*, user, result: TrialResult, form: SeriesForm) -> SeriesFile:
     policy.require(user, Action.VIEW, result)
     kept = SeriesFile.objects.filter(result=result, form=form, version=formats.VERSION).first()
     if kept is not None:
-        return kept
+        if default_storage.exists(kept.file.name):
+            return kept
+        # Its bytes went missing (a storage restored without them): built again below.
+        kept.delete()
     plain = next((p for p, z in formats.GZIPPED.items() if z == form), None)
     if plain is not None:
         source = whole_series(user=user, result=result, form=plain)
@@ -92,8 +95,13 @@ def _store(result: TrialResult, angles: int, form: SeriesForm, body: bytes) -> S
         size=len(body),
         sha256=hashlib.sha256(body).hexdigest(),
     )
-    SeriesFile.objects.bulk_create([row], ignore_conflicts=True)  # one query, no savepoint
-    kept = SeriesFile.objects.get(result=result, form=form, version=formats.VERSION)
+    try:
+        SeriesFile.objects.bulk_create([row], ignore_conflicts=True)  # one query, no savepoint
+        kept = SeriesFile.objects.get(result=result, form=form, version=formats.VERSION)
+    except BaseException:
+        # E.g. the session was deleted meanwhile: no row will ever name these bytes.
+        default_storage.delete(name)
+        raise
     if kept.file.name != name:
         default_storage.delete(name)
     return kept
