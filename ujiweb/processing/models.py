@@ -217,6 +217,9 @@ class ResultCurve(models.Model):
     (:mod:`ujiweb.processing.curves`). ``values``: float64, little-endian, NaN where a
     neighbouring frame is missing. An angle the archive lacks has no row."""
 
+    LAB_LOOKUP = "trial_result__run__session__subject__lab"
+    SESSION_LOOKUP = "trial_result__run__session"
+
     trial_result = models.ForeignKey(TrialResult, on_delete=models.CASCADE, related_name="curves")
     angle = models.CharField(max_length=64)
     values = models.BinaryField()
