@@ -26,7 +26,8 @@ import shutil
 import tempfile
 import zipfile
 from collections import Counter, defaultdict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -120,8 +121,8 @@ def write_version(version: DatasetVersion, folder: Path, progress: Progress) -> 
 
     progress(0.6, "Writing the Motion-BIDS tree")
     tree = folder / "_bids"
-    write_bids_tree(version, tree, facts)
-    zip_folder(tree, folder / "bids.zip", stamp)
+    with TreeZip(tree, folder / "bids.zip", stamp) as packed:
+        write_bids_tree(version, tree, facts, packed)
     _remove_tree(tree)
 
     progress(0.9, "Writing the manifest")
@@ -155,8 +156,11 @@ def _by_run(version: DatasetVersion):
         yield runs[run_id], sorted(results, key=lambda r: r.trial.position)
 
 
-def write_bids_tree(version: DatasetVersion, root: Path, facts: formats.Facts) -> list[Path]:
-    """The version's Motion-BIDS tree in ``root``, one recording in memory at a time."""
+def write_bids_tree(
+    version: DatasetVersion, root: Path, facts: formats.Facts, packed: TreeZip | None = None
+) -> list[Path]:
+    """The version's Motion-BIDS tree in ``root``, one recording in memory at a time; with
+    ``packed``, each recording's motion files are handed to it once written."""
     cited = version.cited
     pins = list(selectors.live_pins(version))
     codes = _subject_codes(pins)
@@ -198,7 +202,10 @@ def write_bids_tree(version: DatasetVersion, root: Path, facts: formats.Facts) -
         withdrawn_notice=facts.withdrawn,
         acknowledgements=f"Contributing labs: {', '.join(facts.labs)}.",
     )
-    return bids.write_bids(root, info, participants, _recordings(pins, codes))
+    recordings = _recordings(pins, codes)
+    if packed is not None:
+        recordings = packed.as_written(recordings)
+    return bids.write_bids(root, info, participants, recordings)
 
 
 def _subject_codes(pins: list[VersionPin]) -> dict[int, str]:
@@ -317,15 +324,74 @@ def zip_folder(folder: Path, target: Path, stamp: tuple) -> None:
     """``folder``'s files in ``target``, sorted by path, every entry dated ``stamp``."""
     with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as z:
         for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-            info = zipfile.ZipInfo(str(path.relative_to(folder)), date_time=stamp)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            # ZipFile.open takes the level of an entry given as ZipInfo from this attribute
-            # (public as ``compress_level`` from Python 3.13)
-            info._compresslevel = ZIP_LEVEL  # type: ignore[attr-defined]
-            info.external_attr = 0o644 << 16
-            with path.open("rb") as src, z.open(info, "w") as dst:
-                for chunk in iter(lambda: src.read(1 << 20), b""):
-                    dst.write(chunk)
+            _zip_entry(z, folder, path, stamp)
+
+
+def _zip_entry(z: zipfile.ZipFile, folder: Path, path: Path, stamp: tuple) -> None:
+    info = zipfile.ZipInfo(str(path.relative_to(folder)), date_time=stamp)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    # ZipFile.open takes the level of an entry given as ZipInfo from this attribute
+    # (public as ``compress_level`` from Python 3.13)
+    info._compresslevel = ZIP_LEVEL  # type: ignore[attr-defined]
+    info.external_attr = 0o644 << 16
+    with path.open("rb") as src, z.open(info, "w") as dst:
+        for chunk in iter(lambda: src.read(1 << 20), b""):
+            dst.write(chunk)
+
+
+class TreeZip:
+    """A tree's files deflated into ``target`` by a thread of its own while the tree is still
+    being written: zlib leaves Python's lock while it deflates, so the recordings' text is
+    formatted on one core while the last recording's motion files are packed on the other.
+
+    :meth:`as_written` passes the recordings through and hands each recording's
+    ``*_motion.tsv`` files (most of the bytes) to the thread once the writer asks for the next
+    one (it writes each recording before asking); leaving the ``with`` block packs the rest,
+    sorted by path, and waits. The entries' order follows the writer's, so two builds of a
+    version give the same bytes."""
+
+    PATTERN = "*_motion.tsv"
+
+    def __init__(self, folder: Path, target: Path, stamp: tuple):
+        self.folder, self.stamp = folder, stamp
+        self.packed: set[Path] = set()
+        self._zip = zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bids-zip")
+        self._jobs: list[Future] = []
+
+    def __enter__(self) -> TreeZip:
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        try:
+            if kind is None:
+                rest = (p for p in self.folder.rglob("*") if p.is_file())
+                self._hand_over(sorted(p for p in rest if p not in self.packed))
+            for job in self._jobs:
+                job.result()  # raises the thread's error, if any
+        finally:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._zip.close()
+
+    def as_written(self, recordings: Iterable[bids.Recording]) -> Iterator[bids.Recording]:
+        for recording in recordings:
+            self._hand_over(self._new_motion_files())
+            yield recording
+        self._hand_over(self._new_motion_files())
+
+    def _new_motion_files(self) -> list[Path]:
+        if not self.folder.exists():
+            return []
+        return sorted(p for p in self.folder.rglob(self.PATTERN) if p not in self.packed)
+
+    def _hand_over(self, paths: list[Path]) -> None:
+        if paths:
+            self.packed.update(paths)
+            self._jobs.append(self._pool.submit(self._pack, paths))
+
+    def _pack(self, paths: list[Path]) -> None:
+        for path in paths:
+            _zip_entry(self._zip, self.folder, path, self.stamp)
 
 
 def _remove_tree(path: Path) -> None:
