@@ -39,6 +39,7 @@ from ujiweb.cohort import columns as cols
 from ujiweb.cohort import queries
 from ujiweb.cohort.exports import arrow_schema
 from ujiweb.cohort.filters import Filters
+from ujiweb.cohort.rows import SUMMARY_SQL, in_list
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -314,35 +315,15 @@ def _one_chunk(a: pa.Array | pa.ChunkedArray) -> pa.Array:
     return a
 
 
-def _in(column: str, values: Sequence) -> tuple[str, tuple]:
-    if not values:
-        return "", ()
-    return f" AND {column} IN ({_placeholders(len(values))})", tuple(values)
-
-
 def summary_spec(f: Filters) -> Spec:
     """One row per trial result x angle (``columns.SUMMARY``), in the dictionary's order."""
-    where_angle, p1 = _in("s.angle", f.angle)
-    where_group, p2 = _in('s."group"', f.group)
+    where_angle, p1 = in_list("s.angle", f.angle)
+    where_group, p2 = in_list('s."group"', f.group)
     return Spec(
         columns=cols.SUMMARY,
         source="processing_anglesummary s",
         key="s.trial_result_id",
-        select={
-            "angle": "s.angle",
-            "group": 's."group"',
-            "units": "'deg'",
-            "n_valid": "s.n_valid",
-            "n_filled": "s.n_filled",
-            "minimum": "s.minimum",
-            "maximum": "s.maximum",
-            "mean": "s.mean",
-            "sd": "s.sd",
-            "rom": "s.range_of_motion",
-            "rom_robust": "(s.p97_5 - s.p2_5)",
-            "p2_5": "s.p2_5",
-            "p97_5": "s.p97_5",
-        },
+        select=SUMMARY_SQL,
         from_trial={"n_frames": N_FRAMES},
         order=("s.id",),
         where=where_angle + where_group,
@@ -352,9 +333,9 @@ def summary_spec(f: Filters) -> Spec:
 
 def event_value_spec(f: Filters, events: Sequence[str] = ()) -> Spec:
     """One row per trial result x event x angle (``columns.EVENT_VALUE``)."""
-    where_angle, p1 = _in("v.angle", f.angle)
-    where_group, p2 = _in('v."group"', f.group)
-    where_event, p3 = _in("e.name", list(events))
+    where_angle, p1 = in_list("v.angle", f.angle)
+    where_group, p2 = in_list('v."group"', f.group)
+    where_event, p3 = in_list("e.name", list(events))
     return Spec(
         columns=cols.EVENT_VALUE,
         source="events_eventvalue v JOIN events_trialevent e ON e.id = v.event_id",

@@ -74,7 +74,27 @@ def _trials(user, f: Filters) -> tuple[str, tuple]:
     return sql, tuple(params)
 
 
-def _in(column: str, values: Sequence) -> tuple[str, tuple]:
+#: The SQL of each summary column but ``n_frames`` (the trial's), on ``processing_anglesummary
+#: s``: the JSON pages, the aggregates and the record-batch exports read the same expressions.
+SUMMARY_SQL = {
+    "angle": "s.angle",
+    "group": 's."group"',
+    "units": "'deg'",
+    "n_valid": "s.n_valid",
+    "n_filled": "s.n_filled",
+    "minimum": "s.minimum",
+    "maximum": "s.maximum",
+    "mean": "s.mean",
+    "sd": "s.sd",
+    "rom": "s.range_of_motion",
+    "rom_robust": "(s.p97_5 - s.p2_5)",
+    "p2_5": "s.p2_5",
+    "p97_5": "s.p97_5",
+}
+
+
+def in_list(column: str, values: Sequence) -> tuple[str, tuple]:
+    """`` AND column IN (%s, ...)`` and its parameters; nothing when ``values`` is empty."""
     if not values:
         return "", ()
     return f" AND {column} IN ({', '.join(['%s'] * len(values))})", tuple(values)
@@ -88,25 +108,11 @@ def summaries(user, f: Filters) -> Rows:
     """One row per trial result x angle (the columns of ``columns.TRIAL + SUMMARY``)."""
     trials, params = _trials(user, f)
     s = "processing_anglesummary"
-    own = {
-        "angle": "s.angle",
-        "group": 's."group"',
-        "units": "'deg'",
-        "n_frames": "t.t_n_frames",
-        "n_valid": "s.n_valid",
-        "n_filled": "s.n_filled",
-        "minimum": "s.minimum",
-        "maximum": "s.maximum",
-        "mean": "s.mean",
-        "sd": "s.sd",
-        "rom": "s.range_of_motion",
-        "rom_robust": "(s.p97_5 - s.p2_5)",
-        "p2_5": "s.p2_5",
-        "p97_5": "s.p97_5",
-    }
+    own = {**SUMMARY_SQL, "n_frames": "t.t_n_frames"}
+    own = {name: own[name] for name in cols.names(cols.SUMMARY)}
     assert list(own) == cols.names(cols.SUMMARY)
-    where_angle, p1 = _in("s.angle", f.angle)
-    where_group, p2 = _in('s."group"', f.group)
+    where_angle, p1 = in_list("s.angle", f.angle)
+    where_group, p2 = in_list('s."group"', f.group)
     select = (
         f"SELECT {', '.join(_trial_columns())}, "
         + ", ".join(f'{expr} AS "{name}"' for name, expr in own.items())
@@ -134,9 +140,9 @@ def event_values(user, f: Filters, events: Sequence[str] = ()) -> Rows:
         "value": "v.value",
     }
     assert list(own) == cols.names(cols.EVENT_VALUE)
-    where_angle, p1 = _in("v.angle", f.angle)
-    where_group, p2 = _in('v."group"', f.group)
-    where_event, p3 = _in("e.name", list(events))
+    where_angle, p1 = in_list("v.angle", f.angle)
+    where_group, p2 = in_list('v."group"', f.group)
+    where_event, p3 = in_list("e.name", list(events))
     select = (
         f"SELECT {', '.join(_trial_columns())}, "
         + ", ".join(f'{expr} AS "{name}"' for name, expr in own.items())

@@ -256,8 +256,8 @@ def _recordings(pins: list[VersionPin], codes: dict[int, str]) -> Iterator[bids.
                     ),
                     **facts,
                 )
-        with result.angles.file.open("rb") as fh:
-            data = angle_files.read_angle_table(fh.read(), markers=False)
+        with result.angles.file.open("rb") as fh:  # the markers are never read
+            data = angle_files.read_angle_table(fh, markers=False)
         events = [
             bids.Event(e.name, int(e.frame) - int(data.frames[0]))
             for e in TrialEvent.objects.filter(trial_id=pin.trial_id).order_by("frame", "name")
@@ -296,11 +296,11 @@ def _task_input(run, pin: VersionPin) -> dict:
 
 
 def _input_capture(run, item: dict, k: int):
-    """One of the stored uploads the run read, read again (the run's inputs are protected
-    from deletion while its results exist)."""
-    stored = StoredFile.objects.get(public_id=item["file"])
+    """One of the stored uploads the run read, read again and checked against its SHA-256
+    at upload (the run's inputs are protected from deletion while its results exist)."""
+    stored = StoredFile.objects.filter(public_id=item["file"]).first()
     with tempfile.TemporaryDirectory() as directory:
-        path = studies_files.fetch(stored, Path(directory), prefix=f"{k:02d}")
+        path = studies_files.fetch_input(stored, item, Path(directory), prefix=f"{k:02d}")
         return read_untrusted(path, name=item["name"])
 
 
@@ -351,10 +351,12 @@ class TreeZip:
     version give the same bytes."""
 
     PATTERN = "*_motion.tsv"
+    MOTION_FOLDERS = ("sub-*/ses-*/motion", "derivatives/*/sub-*/ses-*/motion")
 
     def __init__(self, folder: Path, target: Path, stamp: tuple):
         self.folder, self.stamp = folder, stamp
         self.packed: set[Path] = set()
+        self._listed: dict[Path, int] = {}
         self._zip = zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bids-zip")
         self._jobs: list[Future] = []
@@ -380,9 +382,18 @@ class TreeZip:
         self._hand_over(self._new_motion_files())
 
     def _new_motion_files(self) -> list[Path]:
-        if not self.folder.exists():
-            return []
-        return sorted(p for p in self.folder.rglob(self.PATTERN) if p not in self.packed)
+        # Only the motion folders (one per subject and session, raw and derived) that changed
+        # since the last look are listed, not the whole tree; what this misses is packed at
+        # the end.
+        found = []
+        for where in self.MOTION_FOLDERS:
+            for folder in self.folder.glob(where):
+                changed = folder.stat().st_mtime_ns
+                if self._listed.get(folder) == changed:
+                    continue
+                self._listed[folder] = changed
+                found += [p for p in folder.glob(self.PATTERN) if p not in self.packed]
+        return sorted(found)
 
     def _hand_over(self, paths: list[Path]) -> None:
         if paths:

@@ -103,6 +103,9 @@ def build_version(self, version_id: int, failures: int = 0, resume: str | None =
         # retry carries this claim's token and resumes it.
         _quietly(worker.release_build_for_retry, claim, reason=type(exc).__name__)
         raise again(exc, str(claim.token)) from exc
+    except storage.NotAsUploaded as wrong:  # a session's upload: the user can act on it
+        _quietly(worker.record_build_failure, claim, f"Building the files stopped: {wrong}")
+        raise
     except Exception:
         log.error("dataset version %s: build failed\n%s", version_id, traceback.format_exc())
         _quietly(worker.record_build_failure, claim, FAILED)

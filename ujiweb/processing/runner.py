@@ -336,16 +336,10 @@ def _remove_dead_attempts(lab, run: ProcessingRun, attempt: int) -> None:
 
 
 def _fetch_checked(stored: StoredFile | None, item: dict, directory: Path, k: int) -> Path:
-    if stored is None:
-        raise RunFailed(f"{item['name']} is no longer stored; upload it again.")
-    path = files.fetch(stored, directory, prefix=f"{k:02d}")
-    _, sha = files.digest_of(path)
-    if sha != item["sha256"]:
-        raise RunFailed(
-            f"{item['name']}: the stored copy does not match the SHA-256 recorded at upload "
-            f"({item['sha256'][:12]}…, found {sha[:12]}…); upload the file again."
-        )
-    return path
+    try:
+        return files.fetch_input(stored, item, directory, prefix=f"{k:02d}")
+    except files.NotAsUploaded as wrong:
+        raise RunFailed(str(wrong)) from None
 
 
 def worker_name() -> str:

@@ -185,6 +185,26 @@ def fetch(stored: StoredFile, directory: Path, *, prefix: str) -> Path:
     return path
 
 
+class NotAsUploaded(ValueError):
+    """A stored upload whose bytes are missing or differ from those recorded at upload."""
+
+
+def fetch_input(stored: StoredFile | None, item: dict, directory: Path, *, prefix: str) -> Path:
+    """Copy the upload that a run's input ``item`` (its ``name`` and ``sha256``) names to
+    ``directory``, checked against the SHA-256 recorded at upload; ``NotAsUploaded`` says
+    what is wrong in the user's words."""
+    if stored is None:
+        raise NotAsUploaded(f"{item['name']} is no longer stored; upload it again.")
+    path = fetch(stored, directory, prefix=prefix)
+    _, sha = digest_of(path)
+    if sha != item["sha256"]:
+        raise NotAsUploaded(
+            f"{item['name']}: the stored copy does not match the SHA-256 recorded at upload "
+            f"({item['sha256'][:12]}…, found {sha[:12]}…); upload the file again."
+        )
+    return path
+
+
 def delete_quietly(names: list[str]) -> None:
     """Remove stored bytes whose rows were never committed."""
     for name in names:

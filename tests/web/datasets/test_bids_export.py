@@ -19,6 +19,7 @@ import pytest
 from kinematics import pipeline
 from kinematics.angles import HAND_ANGLES
 from kinematics.cli import main
+from kinematics.options import ProcessOptions
 from tests.web.datasets.conftest import build
 
 pytestmark = pytest.mark.django_db
@@ -73,7 +74,10 @@ def test_a_built_tree_imports_into_captures_that_process_again_to_the_stored_ang
         assert sorted(roles) == ["ref1", "ref2", "task"]
         (ref1,), (ref2,) = roles["ref1"], roles["ref2"]
         tasks = roles["task"]
-        # the tasks' markers carry the model's names (no side prefix): the side is given
+        # The tree records the run's options as asked; the side is the one the session
+        # resolved (the tasks' markers carry the model's names, no side prefix).
+        recorded = {ProcessOptions.from_values(t["options"]) for t in tasks}
+        assert recorded == {run_options}, recorded
         options = dataclasses.replace(run_options, side=ref1["side"])
         again = pipeline.process_session(
             pipeline.read(out / ref1["markers_file"]),

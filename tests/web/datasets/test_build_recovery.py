@@ -136,3 +136,25 @@ def test_a_build_whose_workers_keep_disappearing_is_given_up_with_a_message(froz
     version.refresh_from_db()
     assert version.build_status == BuildStatus.FAILED
     assert "disappeared each time" in version.build_error
+
+
+def test_a_stored_upload_that_changed_since_upload_stops_the_build_naming_it(frozen):
+    from django.core.files.base import ContentFile
+    from django.core.files.storage import default_storage
+
+    from ujiweb.studies.models import StoredFile
+
+    version = frozen["version"]
+    run = version.pins.first().result.run
+    task = run.inputs[2]
+    stored = StoredFile.objects.get(public_id=task["file"])
+    name = stored.file.name
+    default_storage.delete(name)
+    assert default_storage.save(name, ContentFile(b"not the uploaded bytes")) == name
+    DatasetVersion.objects.filter(pk=version.pk).update(build_status="queued")
+    assert build_version.apply(args=[version.pk]).failed()
+    version.refresh_from_db()
+    assert version.build_status == BuildStatus.FAILED
+    assert task["name"] in version.build_error
+    assert "does not match the SHA-256 recorded at upload" in version.build_error
+    assert not version.files.exists()

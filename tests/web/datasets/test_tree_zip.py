@@ -18,7 +18,7 @@ def _write_tree(tree, packed: TreeZip | None) -> None:
     rng = np.random.default_rng(3)
     recordings = iter(range(4))
     for k in packed.as_written(recordings) if packed else recordings:
-        folder = tree / f"sub-{k:02d}" / "motion"
+        folder = tree / f"sub-{k:02d}" / "ses-1" / "motion"
         folder.mkdir(parents=True)
         text = "\n".join("\t".join(f"{v:.4f}" for v in row) for row in rng.normal(size=(3000, 9)))
         (folder / f"sub-{k:02d}_task-grasp_motion.tsv").write_text(text)
@@ -43,7 +43,9 @@ def test_the_zip_holds_every_file_of_the_tree_as_written(tmp_path):
     assert got == want and len(got) == 9
     # The motion files went first, in the writer's order; the rest after, sorted.
     names = list(got)
-    assert names[:4] == [f"sub-{k:02d}/motion/sub-{k:02d}_task-grasp_motion.tsv" for k in range(4)]
+    assert names[:4] == [
+        f"sub-{k:02d}/ses-1/motion/sub-{k:02d}_task-grasp_motion.tsv" for k in range(4)
+    ]
     assert names[4:] == sorted(names[4:])
 
 

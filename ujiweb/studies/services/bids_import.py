@@ -25,6 +25,7 @@ import datetime as dt
 import itertools
 import re
 from collections.abc import Iterator
+from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -162,7 +163,7 @@ def _import_session(
     first = tasks[0].rec
     if not first.session_date:
         return _refused(where, "sessions.tsv gives no date; expected YYYY-MM-DD")
-    spec = _subject_spec(participant, dt.date.fromisoformat(first.session_date))
+    spec = _subject_spec(participant)
     subject = Subject.objects.filter(lab=lab, code=spec.code).first()
     if subject is not None:
         if differences := _differences(subject, spec):
@@ -184,7 +185,8 @@ def _import_session(
         if wrong := [e.name for e in t.rec.events if not re.fullmatch(NAME_PATTERN, e.name)]:
             return _refused(where, f"{t.path.name}: events {wrong}; each must be {NAME_RULE}")
     options = _options(first)
-    with _opened([ref1, ref2, *tasks]) as (up1, up2, *ups):
+    with ExitStack() as stack:
+        up1, up2, *ups = _opened(stack, [ref1, ref2, *tasks])
         uploads = [
             TrialUpload(
                 file=up,
@@ -223,7 +225,7 @@ def _refused(where: str, message: str) -> SessionOutcome:
     return SessionOutcome(where, problems=(Problem("", "", message),))
 
 
-def _subject_spec(p: Participant, date: dt.date) -> SubjectSpec:
+def _subject_spec(p: Participant) -> SubjectSpec:
     return SubjectSpec(
         code=p.code,
         sex=_SEX.get(p.sex, Sex.UNSPECIFIED.value),
@@ -255,19 +257,9 @@ def _options(rec: Recording) -> ProcessOptions:
     return replace(recorded, side=rec.side, cmc34=_CMC34.get(rec.cmc34, "auto"))
 
 
-class _opened:
-    """The staged TRC files opened as uploads, closed on exit."""
-
-    def __init__(self, staged: list[_Staged]) -> None:
-        self.handles = [s.path.open("rb") for s in staged]
-        self.files = [File(h, name=s.path.name) for h, s in zip(self.handles, staged, strict=True)]
-
-    def __enter__(self) -> list[File]:
-        return self.files
-
-    def __exit__(self, *exc: object) -> None:
-        for h in self.handles:
-            h.close()
+def _opened(stack: ExitStack, staged: list[_Staged]) -> list[File]:
+    """The staged TRC files opened as uploads, closed with ``stack``."""
+    return [File(stack.enter_context(s.path.open("rb")), name=s.path.name) for s in staged]
 
 
 def _set_events(user, session: Session, tasks: list[_Staged]) -> None:
