@@ -1,7 +1,9 @@
-"""Cohort CSV exports whose text PostgreSQL prints, a block of trials at a time.
+"""Cohort CSV exports whose text PostgreSQL prints, a block of trials at a time: the event
+values' (the summaries' CSV is printed from their packed numbers,
+:func:`ujiweb.cohort.packed.summary_csv_blocks`, which uses this module's trial text).
 
 Parsing the database's numbers into Arrow and printing them again costs the serving process
-about as much as the database spends printing them. So on PostgreSQL the CSV export keeps
+about as much as the database spends printing them. So on PostgreSQL this CSV export keeps
 the database's text:
 
 1. each trial's columns (``columns.TRIAL``) are printed once per trial by pyarrow's CSV

@@ -86,7 +86,8 @@ def arrow_schema(columns: tuple[Column, ...], *, query: str = "", kind: str = ""
 CSV_OPTIONS = pa_csv.WriteOptions(include_header=False)
 
 
-def _csv_bytes(batch: pa.RecordBatch) -> bytes:
+def csv_bytes(batch: pa.RecordBatch) -> bytes:
+    """The CSV text (no header) of ``batch``."""
     # Written straight into Python's buffer: no second copy of the block.
     sink = io.BytesIO()
     pa_csv.write_csv(batch, sink, CSV_OPTIONS)
@@ -101,7 +102,7 @@ def csv_of_batches(batches: Iterable[pa.RecordBatch]) -> Iterator[bytes]:
     above its start for the whole export (about 20 MB here)."""
     for batch in batches:
         if batch.num_rows:
-            yield _csv_bytes(batch)
+            yield csv_bytes(batch)
 
 
 def parquet_of_batches(

@@ -22,6 +22,7 @@ import pyarrow as pa
 from django.db import connection
 
 from ujiweb.cohort import columns as cols
+from ujiweb.cohort import csv_text, exports
 from ujiweb.cohort.ahead import prefetched
 from ujiweb.cohort.batches import N_FRAMES, TRIALS_PER_BATCH, fetch_binary, one_chunk
 from ujiweb.cohort.exports import arrow_schema
@@ -108,11 +109,13 @@ def _packed_blocks(ids: list[list[int]]) -> Iterator[dict[int, tuple]]:
     yield from prefetched(fetch, ids)
 
 
-def _batch(
-    block: pa.Table, found: dict[int, tuple], names: _Names, schema: pa.Schema
-) -> pa.RecordBatch | None:
-    """The record batch of the trials of ``block`` from their packed summaries ``found``
-    (a result missing there, deleted meanwhile, has no row); None when no row is kept."""
+def _rows(
+    block: pa.Table, found: dict[int, tuple], names: _Names
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The rows of the trials of ``block`` from their packed summaries ``found`` (a result
+    missing there, deleted meanwhile, has no row) that the filters keep: each row's trial
+    (its index in ``block``), its (angle, group) code and its packed record, in the export's
+    order; None when no row is kept."""
     parts, codes, counts = [], [], []
     for rid in block.column("t_rid").to_pylist():
         got = found.get(rid)
@@ -134,12 +137,21 @@ def _batch(
         if keep.size == 0:
             return None
         records, place, code = records[keep], place[keep], code[keep]
-    index, by_code, n = pa.array(place, pa.int64()), pa.array(code, pa.int64()), len(code)
-    arrays = {c.name: block.column(c.name).take(index) for c in cols.TRIAL}
-    arrays["n_frames"] = block.column(N_FRAMES).take(index)
-    arrays["angle"] = names.texts(0).take(by_code)
-    arrays["group"] = names.texts(1).take(by_code)
-    arrays["units"] = pa.repeat(pa.scalar(UNITS), n)
+    return place, code, records
+
+
+def _summary_arrays(
+    block: pa.Table, rows: tuple[np.ndarray, np.ndarray, np.ndarray], names: _Names
+) -> dict[str, pa.Array]:
+    """The ``columns.SUMMARY`` arrays of ``rows`` (:func:`_rows` of ``block``)."""
+    place, code, records = rows
+    by_code, n = pa.array(code, pa.int64()), len(code)
+    arrays = {
+        "angle": names.texts(0).take(by_code),
+        "group": names.texts(1).take(by_code),
+        "units": pa.repeat(pa.scalar(UNITS), n),
+        "n_frames": block.column(N_FRAMES).take(pa.array(place, pa.int64())),
+    }
     for name in packed.COUNTS:
         arrays[name] = pa.array(np.ascontiguousarray(records[name]), pa.int64())
     for name, field in _FLOATS.items():
@@ -147,11 +159,38 @@ def _batch(
     low, high = records["p2_5"], records["p97_5"]
     either = packed.missing_mask(records, "p2_5") | packed.missing_mask(records, "p97_5")
     arrays["rom_robust"] = _floats(high - low, either)
+    return arrays
+
+
+def _batch(
+    block: pa.Table, found: dict[int, tuple], names: _Names, schema: pa.Schema
+) -> pa.RecordBatch | None:
+    """The record batch of the trials of ``block`` from their packed summaries ``found``;
+    None when no row is kept."""
+    rows = _rows(block, found, names)
+    if rows is None:
+        return None
+    index = pa.array(rows[0], pa.int64())
+    arrays = {c.name: block.column(c.name).take(index) for c in cols.TRIAL}
+    arrays.update(_summary_arrays(block, rows, names))
     return pa.RecordBatch.from_arrays([one_chunk(arrays[f.name]) for f in schema], schema=schema)
 
 
 def _floats(values: np.ndarray, missing: np.ndarray) -> pa.Array:
     return pa.array(np.ascontiguousarray(values), pa.float64(), mask=missing)
+
+
+def _found_blocks(
+    f: Filters, trials: pa.Table, per_batch: int
+) -> Iterator[tuple[int, pa.Table, dict[int, tuple]]]:
+    """(first row, block of ``trials``, its packed summaries) for every ``per_batch`` trials,
+    results not packed yet packed first."""
+    ids: Sequence[int] = trials.column("t_rid").to_pylist()
+    packed.fill(packed.missing(ids))
+    starts = list(range(0, trials.num_rows, per_batch))
+    blocks = [trials.slice(start, per_batch) for start in starts]
+    keys = [b.column("t_rid").to_pylist() for b in blocks]
+    yield from zip(starts, blocks, _packed_blocks(keys), strict=True)
 
 
 def summary_batches(
@@ -160,13 +199,45 @@ def summary_batches(
     """Record batches of ``columns.TRIAL + SUMMARY`` of the ``trials`` (a
     :func:`ujiweb.cohort.batches.trial_table`) that the filters ``f`` keep (its angles and
     groups), ``per_batch`` trials each, in the export's order."""
-    ids: Sequence[int] = trials.column("t_rid").to_pylist()
-    packed.fill(packed.missing(ids))
     schema = arrow_schema(cols.TRIAL + cols.SUMMARY)
-    blocks = [trials.slice(start, per_batch) for start in range(0, trials.num_rows, per_batch)]
-    keys = [b.column("t_rid").to_pylist() for b in blocks]
     names = _Names(f)
-    for block, found in zip(blocks, _packed_blocks(keys), strict=True):
+    for _, block, found in _found_blocks(f, trials, per_batch):
         batch = _batch(block, found, names, schema)
         if batch is not None:
             yield batch
+
+
+def summary_csv_blocks(f: Filters, trials: pa.Table, per_batch: int = PER_BATCH) -> Iterator[bytes]:
+    """The CSV text (no header) of :func:`summary_batches`, one block per batch: the text
+    ``exports.csv_of_batches`` writes of those batches (the tests hold it to that), made
+    with far less printing.
+
+    Each trial's ``columns.TRIAL`` are printed once (:func:`csv_text.trial_prefixes`, as the
+    database's CSV path does); pyarrow prints the ``columns.SUMMARY`` of a batch's rows, and
+    each trial's text is put in front of each of its lines."""
+    schema = arrow_schema(cols.SUMMARY)
+    prefixes = csv_text.trial_prefixes(trials)
+    names = _Names(f)
+    for start, block, found in _found_blocks(f, trials, per_batch):
+        rows = _rows(block, found, names)
+        if rows is None:
+            continue
+        arrays = _summary_arrays(block, rows, names)
+        columns = [one_chunk(arrays[field.name]) for field in schema]
+        batch = pa.RecordBatch.from_arrays(columns, schema=schema)
+        text = exports.csv_bytes(batch)
+        ends = np.flatnonzero(np.frombuffer(text, np.uint8) == ord("\n"))
+        if len(ends) != batch.num_rows:
+            raise ValueError("an angle, group or unit name holds a line end: no CSV row can")
+        # Line j of the text is text[bounds[j]:bounds[j + 1]], its "\n" included.
+        bounds = [0, *(ends + 1).tolist()]
+        counts = np.bincount(rows[0], minlength=block.num_rows).tolist()
+        parts, line = [], 0
+        for i, k in enumerate(counts):
+            if not k:
+                continue
+            prefix = prefixes[start + i]
+            lines = text[bounds[line] : bounds[line + k] - 1]
+            parts += [prefix, lines.replace(b"\n", b"\n" + prefix), b"\n"]
+            line += k
+        yield b"".join(parts)

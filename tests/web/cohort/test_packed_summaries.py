@@ -1,7 +1,8 @@
 """Each result stores its summaries packed as columns when its run finishes; they hold its
 summary rows exactly; the Parquet export's batches read from them equal the record batches
-of the SQL rows (the plain path), however cut and filtered, NULLs and odd numbers included;
-results stored before get theirs on first use; and the Parquet file holds the CSV's values."""
+of the SQL rows (the plain path), however cut and filtered, NULLs and odd numbers included,
+and the CSV text made from them is the text pyarrow writes of those batches; results stored
+before get theirs on first use; and the Parquet file holds the CSV's values."""
 
 from __future__ import annotations
 
@@ -116,6 +117,62 @@ def test_packed_batches_equal_the_batches_of_the_sql_rows(cohort, per_batch, que
         assert same([(v,) for v in a], [(v,) for v in b]), c
 
 
+def arrow_csv(f, trials, per_batch: int) -> bytes:
+    """The plain CSV: pyarrow's text of the record batches of the SQL rows."""
+    found = batches.batches(batches.summary_spec(f), trials, per_batch=per_batch)
+    return b"".join(exports.csv_of_batches(found))
+
+
+@pytest.mark.parametrize("per_batch", [1, 2, 500])
+@pytest.mark.parametrize(
+    "query", ["", "angle=mcp2_flexion,cmc1_abduction", "group=thumb&sex=male", "angle=nothing_x"]
+)
+def test_the_packed_csv_is_the_text_of_the_batches_of_the_sql_rows(cohort, per_batch, query):
+    odd_values(TrialResult.objects.order_by("pk").first().pk)
+    if "nothing" in query:
+        f = filters.Filters(angle=("nothing_x",))
+    else:
+        f = filters.parse(QueryDict(query))
+    trials = batches.trial_table(cohort["alice"], f)
+    got = b"".join(packed.summary_csv_blocks(f, trials, per_batch=per_batch))
+    assert got == arrow_csv(f, trials, per_batch)
+    assert (got == b"") == ("nothing" in query)
+    if not got:
+        return
+    rows = sum(b.num_rows for b in batches.batches(batches.summary_spec(f), trials))
+    assert got.count(b"\n") == rows
+
+
+def test_the_packed_csv_prints_numbers_and_text_as_pyarrow_does(cohort):
+    """Numbers of every magnitude, and trial text with quotes, commas and line ends."""
+    session = cohort["sessions"][0]
+    session.protocol = 'SHAP, "short"\nform'
+    session.save(update_fields=["protocol"])
+    result = session.trials.order_by("position").first().results.get()
+    rng = np.random.default_rng(11)
+    values = [3e-05, -1.5e-06, 1e-06, 9.99e-07, 2.5e-07, 1e-300, 5e-324, 0.1 + 0.2, -0.0]
+    values += [1e-4, 123456789.123, 9999999999.5, 180.0, -179.9999]
+    values += (rng.uniform(-9, 9, 40) * 10.0 ** rng.integers(-12, 9, 40)).tolist()
+    rows = list(AngleSummary.objects.filter(trial_result=result).order_by("id")[: len(values)])
+    for row, v in zip(rows, values, strict=True):
+        row.mean, row.sd = v, None
+    AngleSummary.objects.bulk_update(rows, ["mean", "sd"])
+    summary_columns.forget([result.pk])
+    f = filters.parse(QueryDict(""))
+    trials = batches.trial_table(cohort["alice"], f)
+    got = b"".join(packed.summary_csv_blocks(f, trials, per_batch=3))
+    assert got == arrow_csv(f, trials, 3)
+    assert b'"SHAP, ""short""\nform"' in got
+    table = pa_csv.read_csv(
+        io.BytesIO(exports.csv_header(cols.TRIAL + cols.SUMMARY) + got),
+        convert_options=pa_csv.ConvertOptions(
+            column_types=exports.arrow_schema(cols.TRIAL + cols.SUMMARY), strings_can_be_null=True
+        ),
+    ).to_pylist()
+    means = [r["mean"] for r in table if r["trial_id"] == str(result.trial.public_id)]
+    assert means[: len(values)] == values
+
+
 def test_results_stored_before_get_theirs_packed_on_first_use(cohort):
     results = list(TrialResult.objects.order_by("pk").values_list("pk", flat=True))
     SummaryColumns.objects.filter(trial_result_id__in=results[:3]).delete()
@@ -156,8 +213,8 @@ def test_an_event_change_leaves_the_packed_fields_as_stored(cohort):
 
 
 def test_the_parquet_export_holds_the_values_of_the_csv_export(cohort):
-    """Every row and value of the API's Parquet (from the packed summaries) equals the API's
-    CSV (printed by the database), the numbers to the bit."""
+    """Every row and value of the API's Parquet equals the API's CSV, the numbers to the bit
+    (both read the packed summaries; the tests above hold each to the SQL rows)."""
     odd_values(TrialResult.objects.order_by("pk").first().pk)
     api = cohort["api"]["alice"]
     columns = cols.TRIAL + cols.SUMMARY

@@ -53,11 +53,14 @@ STATISTIC = OpenApiParameter(
 )
 
 
-def table_response(request, columns, found, name: str, kind: str, record_batches=None):
+def table_response(
+    request, columns, found, name: str, kind: str, record_batches=None, csv_blocks=None
+):
     """Every row streamed as CSV or Parquet, as the request asked. ``found``: the
     :class:`batches.Spec` of the rows of ``columns`` and its :func:`batches.trial_table`;
     ``record_batches``, what gives the Parquet file's batches instead of
-    ``batches.batches(*found)`` (the same rows)."""
+    ``batches.batches(*found)``, and ``csv_blocks`` the CSV text instead of
+    ``csv_text.csv_blocks(*found)`` (the same rows and text)."""
     query = request.GET.urlencode()
     parquet = request.accepted_renderer.format == "parquet"
     spec, trials = found
@@ -65,7 +68,8 @@ def table_response(request, columns, found, name: str, kind: str, record_batches
         made = record_batches() if record_batches else batches.batches(spec, trials)
         body = exports.parquet_of_batches(columns, made, query=query, kind=kind)
     else:
-        body = exports.csv_stream(columns, csv_text.csv_blocks(spec, trials))
+        text = csv_blocks() if csv_blocks else csv_text.csv_blocks(spec, trials)
+        body = exports.csv_stream(columns, text)
     if parquet:
         response = StreamingHttpResponse(body, content_type=ParquetRenderer.media_type)
         filename = f"{name}.parquet"
@@ -114,6 +118,7 @@ class SummaryViewSet(ApiViewSet):
                 "summaries",
                 # The packed summaries: no number printed by the database.
                 record_batches=lambda: packed.summary_batches(f, trials),
+                csv_blocks=lambda: packed.summary_csv_blocks(f, trials),
             )
         return json_page(self, rows.summaries(request.user, f))
 
