@@ -20,7 +20,7 @@ through the Ref2 transforms of CMC1, MCP1 and IP1.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
 import numba
@@ -44,6 +44,7 @@ from kinematics.frames import (
     thumb_turns,
 )
 from kinematics.jit import typed_kernel
+from kinematics.parallel import share_frames
 
 #: (joint, proximal segment, distal segment, reference capture) of every hand joint.
 JOINTS = dictionary.HAND_JOINTS
@@ -167,8 +168,12 @@ class HandAngles:
 #: Frames per block inside the kernel: a block's markers and segment axes stay in the CPU
 #: caches.
 BLOCK_FRAMES = 512
-#: Frames per call of the inverse trigonometric functions on the kernel's output.
+#: Frames per call of the inverse trigonometric functions on the kernel's output, and per
+#: range of frames a thread takes (:func:`kinematics.parallel.share_frames`).
 TRIG_FRAMES = 4096
+#: Frames from which :func:`hand_angles` shares its ranges between threads (below it,
+#: waking a thread costs about what it saves).
+PARALLEL_FRAMES = 2 * TRIG_FRAMES
 
 #: (proximal, distal) segment indices of every joint, in JOINTS order.
 _JOINT_SEGMENTS = np.array([(SEGMENTS.index(p), SEGMENTS.index(d)) for _, p, d, _ in JOINTS])
@@ -202,27 +207,33 @@ def hand_angles(
     if out is None:
         out = np.empty((len(JOINTS), 3, n))
     singular = np.empty((len(JOINTS), n), dtype=bool)
-    args = np.empty((5, len(JOINTS), min(n, TRIG_FRAMES)))
-    for start in range(0, n, TRIG_FRAMES):
-        stop = min(n, start + TRIG_FRAMES)
-        a = args[:, :, : stop - start]
-        _zxy_arguments(
-            markers,
-            flip_y,
-            start,
-            SEGMENT_TABLE,
-            turns,
-            _JOINT_SEGMENTS,
-            r_ref,
-            BLOCK_FRAMES,
-            euler.GIMBAL_TOLERANCE**2,
-            a,
-            singular[:, start:stop],
-        )
-        np.arctan2(a[3], a[4], out=out[:, 0, start:stop])  # gamma
-        np.arcsin(a[0], out=out[:, 1, start:stop])  # alpha
-        np.arctan2(a[1], a[2], out=out[:, 2, start:stop])  # beta
-    np.degrees(out, out=out)
+
+    def work(ranges: Iterator[tuple[int, int]]) -> None:
+        args = np.empty((5, len(JOINTS), min(n, TRIG_FRAMES)))
+        for start, stop in ranges:
+            a = args[:, :, : stop - start]
+            _zxy_arguments(
+                markers,
+                flip_y,
+                start,
+                SEGMENT_TABLE,
+                turns,
+                _JOINT_SEGMENTS,
+                r_ref,
+                BLOCK_FRAMES,
+                euler.GIMBAL_TOLERANCE**2,
+                a,
+                singular[:, start:stop],
+            )
+            angles = out[:, :, start:stop]
+            np.arctan2(a[3], a[4], out=angles[:, 0])  # gamma
+            np.arcsin(a[0], out=angles[:, 1])  # alpha
+            np.arctan2(a[1], a[2], out=angles[:, 2])  # beta
+            np.degrees(angles, out=angles)
+
+    # Every frame's angles depend on that frame alone: the ranges are shared between threads
+    # (the kernel and the ufuncs release the GIL) below one range per thread's worth.
+    share_frames(n, TRIG_FRAMES, work, threads=None if n >= PARALLEL_FRAMES else 1)
     values: dict[str, np.ndarray] = {}
     flags: dict[str, np.ndarray] = {}
     for i, (j, _, _, _) in enumerate(JOINTS):

@@ -16,23 +16,27 @@ the poses below it NaN, so their markers drop out of the fit, as in the array co
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
 from kinematics.errors import KinematicsInputError
+from kinematics.gaps import stack_markers
 from kinematics.horn import best_rotation
 from kinematics.io.osim_parts import Frame, Joint, OsimModel
 from kinematics.jit import kernel
+from kinematics.parallel import share_frames
 
 #: At most this many translation and rotation axes per joint (OpenSim's CustomJoint).
 AXES_PER_JOINT = 3
-#: Frames from which :func:`rigid_fit` splits the fit over two threads (a minute at 100 Hz:
-#: below it, starting the threads costs more than they save).
+#: Frames from which :func:`rigid_fit` shares the fit between threads (a minute at 100 Hz:
+#: below it, waking the threads costs more than they save).
 PARALLEL_FRAMES = 6000
+#: Frames per range a thread takes (:func:`kinematics.parallel.share_frames`): a few
+#: milliseconds of work, so that threads that other work slows down still finish together.
+FIT_FRAMES = 1024
 
 
 @dataclass(frozen=True)
@@ -224,12 +228,14 @@ def _fit_frames(  # type: ignore[no-untyped-def]
     m_loc,
     coords,
     target,
+    target_first,
     rot,
     shift,
     first,
     stop,
 ):
-    # Frames first to stop - 1 only: a frame's fit depends on no other frame.
+    # Frames first to stop - 1 only: a frame's fit depends on no other frame. Frame f's
+    # measured markers are target[f - target_first].
     k = m_loc.shape[0]
     poses = np.empty((parent.shape[0], 3, 4))
     tmp = np.empty((3, 4))
@@ -240,6 +246,7 @@ def _fit_frames(  # type: ignore[no-untyped-def]
     a4 = np.empty((4, 4))
     v4 = np.empty((4, 4))
     for f in range(first, stop):
+        tg = target[f - target_first]
         _pose_frame(
             f, parent, offset, child_inv, has_child, t_coord, t_axis, r_coord, r_axis, coords,
             poses, tmp,
@@ -253,13 +260,13 @@ def _fit_frames(  # type: ignore[no-untyped-def]
             for c in range(3):
                 x = pose[c, 0] * lx + pose[c, 1] * ly + pose[c, 2] * lz + pose[c, 3]
                 src[i, c] = x * 1000.0
-                if not (np.isfinite(src[i, c]) and np.isfinite(target[f, i, c])):
+                if not (np.isfinite(src[i, c]) and np.isfinite(tg[i, c])):
                     good = False
             ok[i] = good
             if good:
                 m += 1
                 cs0, cs1, cs2 = cs0 + src[i, 0], cs1 + src[i, 1], cs2 + src[i, 2]
-                ct0, ct1, ct2 = ct0 + target[f, i, 0], ct1 + target[f, i, 1], ct2 + target[f, i, 2]
+                ct0, ct1, ct2 = ct0 + tg[i, 0], ct1 + tg[i, 1], ct2 + tg[i, 2]
         if m < 3:
             for c in range(3):
                 shift[f, c] = np.nan
@@ -274,7 +281,7 @@ def _fit_frames(  # type: ignore[no-untyped-def]
         for i in range(k):
             if ok[i]:
                 u0, u1, u2 = src[i, 0] - cs0, src[i, 1] - cs1, src[i, 2] - cs2
-                w0, w1, w2 = target[f, i, 0] - ct0, target[f, i, 1] - ct1, target[f, i, 2] - ct2
+                w0, w1, w2 = tg[i, 0] - ct0, tg[i, 1] - ct1, tg[i, 2] - ct2
                 h[0, 0] += u0 * w0
                 h[0, 1] += u0 * w1
                 h[0, 2] += u0 * w2
@@ -308,7 +315,7 @@ def _fit_frames(  # type: ignore[no-untyped-def]
 
 
 def rigid_fit(
-    table: JointTable, coordinates: np.ndarray, target: np.ndarray
+    table: JointTable, coordinates: np.ndarray, target: np.ndarray | Sequence[np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per frame, the rigid motion that lays the posed model markers on the measured ones.
 
@@ -320,8 +327,10 @@ def rigid_fit(
     table : JointTable
     coordinates : ndarray, shape (n_coordinates, n_frames)
         Rows as named to :func:`joint_table`: radians or metres.
-    target : ndarray, shape (n_frames, n_markers, 3)
+    target : ndarray, shape (n_frames, n_markers, 3), or sequence of ndarray, shape (n_frames, 3)
         Measured markers, millimetres, NaN where missing; markers in ``table``'s order.
+        Given one array per marker, each range of frames is gathered where it is fitted
+        (no table of all the markers is built).
 
     Returns
     -------
@@ -330,7 +339,8 @@ def rigid_fit(
         Millimetres: ``measured ≈ rotation @ posed + translation``. NaN in a frame with
         fewer than three markers in the fit.
     """
-    n = target.shape[0]
+    stacked = isinstance(target, np.ndarray)
+    n = target.shape[0] if isinstance(target, np.ndarray) else len(target[0])
     rot, shift = np.empty((n, 3, 3)), np.empty((n, 3))
     fit = partial(
         _fit_frames,
@@ -345,18 +355,25 @@ def rigid_fit(
         table.marker_joint,
         table.marker_location,
         np.ascontiguousarray(coordinates, dtype=np.float64),
-        np.ascontiguousarray(target, dtype=np.float64),
-        rot,
-        shift,
     )
-    if n < PARALLEL_FRAMES:
-        fit(0, n)
-        return rot, shift
-    # The longest step of writing a task: its two halves on two threads (the kernel releases
-    # the GIL; each writes only its own frames' rows), the same numbers as in one call.
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        for done in [pool.submit(fit, 0, n // 2), pool.submit(fit, n // 2, n)]:
-            done.result()
+    whole = np.ascontiguousarray(target, dtype=np.float64) if stacked else None
+    markers = [] if stacked else [np.asarray(m, dtype=np.float64) for m in target]
+
+    def work(ranges: Iterator[tuple[int, int]]) -> None:
+        for start, stop in ranges:
+            if whole is not None:
+                fit(whole, 0, rot, shift, start, stop)
+            else:
+                # Frame by frame in one compiled pass. A sample with a coordinate missing
+                # becomes missing in all three, which changes no fit: the fit leaves out a
+                # marker with any coordinate not finite.
+                part, _ = stack_markers([m[start:stop] for m in markers])
+                fit(part, start, rot, shift, start, stop)
+
+    # The longest step of writing a task: its frames in ranges that threads take in turn
+    # (the kernel releases the GIL; each call writes only its own frames' rows), the same
+    # numbers as in one call.
+    share_frames(n, FIT_FRAMES, work, threads=None if n >= PARALLEL_FRAMES else 1)
     return rot, shift
 
 

@@ -161,10 +161,13 @@ def placement(
     posed = {k: v for k, v in coordinates.items() if k not in PLACEMENT_COORDINATES}
     rows, values = coordinate_rows(posed, n)
     table = joint_table(model, rows, names)
-    target = np.empty((n, len(names), 3))
-    for i, k in enumerate(names):
-        target[:, i] = measured[k]
-    r, t = rigid_fit(table, values, target)
+    arrays = [np.asarray(measured[k], dtype=np.float64) for k in names]
+    for k, a in zip(names, arrays, strict=True):
+        if a.shape != (n, 3):
+            raise KinematicsInputError(
+                f"model {model.name}: marker {k} has shape {a.shape}, expected ({n}, 3)"
+            )
+    r, t = rigid_fit(table, values, arrays)
     good = np.all(np.isfinite(r), axis=(1, 2))
     angles = np.full((n, 3), np.nan)
     angles[good] = xzy_angles(r[good])

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from kinematics.jit import kernel
+
 ANGLE_DECIMALS = 4  # decimals of every angle the library writes
 
 
@@ -24,13 +26,31 @@ def round_values(values: np.ndarray, decimals: int = ANGLE_DECIMALS) -> np.ndarr
     ``np.round`` alone rounds the float product ``x * 10**decimals``, which can land on the
     other side of a half than the exact decimal rounding of ``x``; the few cells within a hair
     of a half are rounded from their exact value instead.
+
+    The array arithmetic is that of :func:`_round_scaled`, in one compiled pass (a task's
+    table holds millions of cells, and numpy's passes would each allocate a table).
     """
     v = np.asarray(values, dtype=np.float64)
-    scale = 10.0**decimals
-    scaled = v * scale
-    out = np.rint(scaled) / scale
-    with np.errstate(invalid="ignore"):
-        near_half = np.abs(np.abs(scaled - np.trunc(scaled)) - 0.5) < 1e-6
-    where = np.nonzero(near_half)  # (the array may be in any memory order)
-    out[where] = [float(f"{x:.{decimals}f}") for x in v[where]]
+    if not (v.flags.c_contiguous or v.flags.f_contiguous):
+        v = np.ascontiguousarray(v)
+    out = np.empty_like(v)  # the memory order of v: both flatten to views in one order
+    flat_in, flat_out = v.ravel(order="K"), out.ravel(order="K")
+    near_half = np.empty(flat_in.shape, dtype=bool)
+    _round_scaled(flat_in, 10.0**decimals, flat_out, near_half)
+    where = np.flatnonzero(near_half)
+    flat_out[where] = [float(f"{x:.{decimals}f}") for x in flat_in[where]]
     return out
+
+
+@kernel
+def _round_scaled(v, scale, out, near_half):  # type: ignore[no-untyped-def]
+    """``out = rint(v * scale) / scale``, and whether ``v * scale`` is within 1e-6 of a half.
+
+    Element by element the operations of the array expression ``np.rint(v * scale) /
+    scale`` and ``abs(abs(s - trunc(s)) - 0.5) < 1e-6`` with ``s = v * scale``, each one
+    correctly rounded, so the results are those numpy gives (a test holds them to it).
+    """
+    for i in range(v.shape[0]):
+        s = v[i] * scale
+        out[i] = np.rint(s) / scale
+        near_half[i] = abs(abs(s - np.trunc(s)) - 0.5) < 1e-6

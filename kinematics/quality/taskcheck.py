@@ -197,14 +197,19 @@ def _limit_check(
     idx = np.array([i for i, _ in limited])
     lo = np.array([lim[0] for _, lim in limited])
     hi = np.array([lim[1] for _, lim in limited])
-    v = values[:, idx]
+    # Column by column: a task's table is stored angle by angle (column-major), so each
+    # column is read in place instead of copying the limited columns into a new table.
+    union = np.zeros(values.shape[0], dtype=bool)
+    per = np.zeros(len(idx), dtype=np.int64)
     with np.errstate(invalid="ignore"):
-        beyond = (v < lo) | (v > hi)
-    if not beyond.any():
+        for k, i in enumerate(idx):
+            column = values[:, i]
+            beyond = (column < lo[k]) | (column > hi[k])
+            per[k] = np.count_nonzero(beyond)
+            union |= beyond
+    if not per.any():
         return []
-    union = np.asarray(beyond.any(axis=1), dtype=bool)
     flags[union] |= FLAG_LIMITS
-    per = beyond.sum(axis=0)
     order = [k for k in np.argsort(-per) if per[k]]
     listed = "; ".join(
         f"{names[idx[k]]} in {int(per[k])} frames (limits {lo[k]:g} to {hi[k]:g}°)"

@@ -8,7 +8,7 @@ it with :func:`kinematics.euler.decompose_zxy`, which is itself checked against 
 import numpy as np
 import pytest
 
-from kinematics import euler, pipeline
+from kinematics import euler, parallel, pipeline
 from kinematics.frames import (
     THUMB_SEGMENTS,
     VECTOR_AUX_SEGMENTS,
@@ -16,7 +16,7 @@ from kinematics.frames import (
     axes_from,
     mirror,
 )
-from kinematics.hand import JOINTS, angle_names, hand_angles
+from kinematics.hand import JOINTS, PARALLEL_FRAMES, TRIG_FRAMES, angle_names, hand_angles
 from kinematics.simulate import simulate_session
 
 
@@ -76,3 +76,28 @@ def test_the_kernel_handles_a_capture_shorter_than_its_block_and_an_empty_one():
         for name, value in expected.items():
             assert got.values[name].shape == (n,)
             np.testing.assert_allclose(got.values[name], value, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("hand", ["right", "left"])
+def test_a_long_task_on_several_threads_gives_the_numbers_of_one_thread(monkeypatch, hand):
+    sim = simulate_session(seed=9, hand=hand, noise_mm=0.5, duration_s=3.0)
+    result = pipeline.process_session(sim.ref1, sim.ref2, [sim.task], pipeline.ProcessOptions())
+    short = result.tasks[0].markers
+    # Long enough for the threads (and a last range shorter than the others), from the
+    # simulated frames in another order; a few missing samples.
+    rng = np.random.default_rng(4)
+    n = PARALLEL_FRAMES + TRIG_FRAMES + 321
+    take = rng.integers(0, len(short["IP1"]), n)
+    points = {k: np.array(v[take]) for k, v in short.items()}
+    points["IP1"][5000:5010] = np.nan
+    left = result.side == "left"
+    monkeypatch.setattr(parallel, "THREADS", 4)  # threads even on a one-core machine
+    threaded = hand_angles(points, result.reference, mirror=left)
+    monkeypatch.setattr(parallel, "THREADS", 1)
+    alone = hand_angles(points, result.reference, mirror=left)
+    assert set(threaded.values) == set(alone.values)
+    for name, value in alone.values.items():
+        np.testing.assert_array_equal(threaded.values[name], value, err_msg=name)
+    for joint, flags in alone.singular.items():
+        np.testing.assert_array_equal(threaded.singular[joint], flags, err_msg=joint)
+    assert np.isnan(threaded.values["ip1_flexion"][5000:5010]).all()

@@ -13,10 +13,16 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kinematics import markers, pipeline
+from kinematics import markers, parallel, pipeline
 from kinematics.io.osim import session_model
 from kinematics.io.osim_model import PLACEMENT_COORDINATES
-from kinematics.osim_kernel import PARALLEL_FRAMES, coordinate_rows, joint_table, rigid_fit
+from kinematics.osim_kernel import (
+    FIT_FRAMES,
+    PARALLEL_FRAMES,
+    coordinate_rows,
+    joint_table,
+    rigid_fit,
+)
 from kinematics.osim_place import model_markers, placement, xzy_angles
 from kinematics.simulate import simulate_session
 
@@ -156,3 +162,29 @@ def test_the_xzy_angles_are_scipys_intrinsic_xzy():
     rng = np.random.default_rng(3)
     r = Rotation.random(2000, random_state=rng)
     np.testing.assert_allclose(xzy_angles(r.as_matrix()), r.as_euler("XZY"), rtol=0, atol=1e-9)
+
+
+def test_markers_given_one_array_each_fit_as_their_table_on_any_number_of_threads(monkeypatch):
+    model, coordinates, measured = session("left", True, 0.5)
+    names = [m.name for m in model.markers if m.name in measured]
+    rng = np.random.default_rng(12)
+    n = PARALLEL_FRAMES + 2 * FIT_FRAMES + 77  # shared between threads, a short last range
+    take = rng.integers(0, len(next(iter(coordinates.values()))), n)
+    table_of = np.stack([measured[k][take] for k in names], axis=1)
+    table_of[rng.random(table_of.shape[:2]) < 0.05] = np.nan  # missing markers
+    table_of[9, 1, 0] = np.nan  # one coordinate missing: the marker leaves the fit
+    table_of[40, :, 1] = np.inf
+    # each marker a strided view of a wider table, as the pipeline's markers are
+    wide = np.full((n, len(names) + 2, 3), 7.0)
+    wide[:, 1:-1] = table_of
+    apart = [wide[:, 1 + i] for i in range(len(names))]
+    rows, values = coordinate_rows({c: v[take] for c, v in coordinates.items()}, n)
+    table = joint_table(model, rows, names)
+    monkeypatch.setattr(parallel, "THREADS", 1)
+    r, t = rigid_fit(table, values, table_of)
+    monkeypatch.setattr(parallel, "THREADS", 4)  # threads even on a one-core machine
+    for target in (table_of, apart):
+        r2, t2 = rigid_fit(table, values, target)
+        np.testing.assert_array_equal(r2, r)
+        np.testing.assert_array_equal(t2, t)
+    assert np.isnan(t[40]).all() and np.isfinite(t[9]).all()
