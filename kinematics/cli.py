@@ -14,21 +14,45 @@ import sys
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from kinematics.errors import KinematicsInputError
 from kinematics.options import OPTIONS, Option, ProcessOptions, problems
 from kinematics.validate_limits import MAX_IK_RMS_DEG, MAX_RMS_MM
 
+if TYPE_CHECKING:
+    from kinematics.capture import Capture
+
 EXIT_BAD_INPUT = 2
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
+def _read_and_hash(path: Path) -> tuple[bytes | None, str | None]:
+    """The file's bytes and their SHA-256; ``(None, None)`` when it cannot be read (the
+    reader then says why, as for any unreadable file)."""
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None, None
+    return data, hashlib.sha256(data).hexdigest()
+
+
+def _read_inputs(paths: Sequence[Path]) -> tuple[list[Capture], dict[str, str]]:
+    """The captures of ``paths`` and the SHA-256 of each file, by file name."""
+    with ThreadPoolExecutor(max_workers=1) as reading:
+        # Reading a file and hashlib release the GIL: the files are read and their checksums
+        # computed on this thread while the library and its compiled kernels are loaded,
+        # which is why the library is imported only once the reads are queued.
+        loaded = [reading.submit(_read_and_hash, p) for p in paths]
+        from kinematics import pipeline
+
+        captures: list[Capture] = []
+        checksums: dict[str, str] = {}
+        for path, done in zip(paths, loaded, strict=True):
+            data, checksum = done.result()
+            captures.append(pipeline.read(path, data=data))
+            if checksum is not None:
+                checksums[path.name] = checksum
+    return captures, checksums
 
 
 def _existing(path: str) -> Path:
@@ -49,16 +73,12 @@ def _cmd_process(args: argparse.Namespace) -> int:
     if found:
         raise KinematicsInputError(" ".join(found))
     paths = [_existing(args.ref1), _existing(args.ref2), *(_existing(t) for t in args.task)]
-    with ThreadPoolExecutor(max_workers=1) as hashing:
-        # hashlib releases the GIL: the checksums are computed while the compiled kernels
-        # are loaded and the files parsed.
-        checksums = hashing.submit(lambda: {p.name: _sha256(p) for p in paths})
-        from kinematics import pipeline
+    captures, checksums = _read_inputs(paths)
+    from kinematics import pipeline
 
-        captures = [pipeline.read(p) for p in paths]
-        result = pipeline.process_session(
-            captures[0], captures[1], captures[2:], options, input_checksums=checksums.result()
-        )
+    result = pipeline.process_session(
+        captures[0], captures[1], captures[2:], options, input_checksums=checksums
+    )
     for path in pipeline.write_outputs(result, args.out):
         print(path)
     # The files are written whatever the checks say; a person reading the terminal should

@@ -91,23 +91,26 @@ def write_outputs(result: SessionResult, out_dir: str | Path) -> list[Path]:
 def _write_mot(
     path: Path, model: OsimModel, name: str, table: AngleTable, measured: dict[str, np.ndarray]
 ) -> Path:
-    angles = table.values[:, [table.names.index(c) for c in table.mot_columns]]
+    columns = PLACEMENT_COORDINATES + table.mot_columns
+    # The .mot's table is built once, column by column as the angle table is stored: the
+    # angles now, the placement into its first columns once it is computed.
+    values = np.empty((len(table.frames), len(columns)), order="F")
+    angles = values[:, len(PLACEMENT_COORDINATES) :]
+    for j, c in enumerate(table.mot_columns):
+        angles[:, j] = table.values[:, table.names.index(c)]
     # The model is placed with the angles as the .mot prints them, so that a run gives the
     # same placement whether its angles were rounded before writing (a stored run) or not.
-    printed = round_values(angles)
-    placed = placement(
-        model, dict(zip(table.mot_columns, np.radians(printed.T), strict=True)), measured
-    )
+    printed = round_values(angles).T
+    np.radians(printed, out=printed)
+    placed = placement(model, dict(zip(table.mot_columns, printed, strict=True)), measured)
     # Angles in degrees (as every .mot coordinate), translations in metres to the micron.
-    place = np.column_stack(
-        [np.degrees(placed[c]) for c in PLACEMENT_COORDINATES[:3]]
-        + [placed[c] for c in PLACEMENT_COORDINATES[3:]]
-    )
+    for j, c in enumerate(PLACEMENT_COORDINATES):
+        values[:, j] = np.degrees(placed[c]) if j < 3 else placed[c]
     return write_mot(
         path,
         table.time,
-        PLACEMENT_COORDINATES + table.mot_columns,
-        np.column_stack([place, angles]),
+        columns,
+        values,
         name=name,
         decimals=[6] * len(PLACEMENT_COORDINATES) + [ANGLE_DECIMALS] * len(table.mot_columns),
     )

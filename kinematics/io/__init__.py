@@ -28,8 +28,8 @@ from kinematics.io.angles_csv import write_angles_csv
 from kinematics.io.bounded import ReadLimits, read_capture_bounded
 from kinematics.io.c3d import read_c3d
 from kinematics.io.mot import read_mot, write_mot
-from kinematics.io.trc import read_trc, write_trc
-from kinematics.io.vicon_csv import read_vicon_csv
+from kinematics.io.trc import parse_trc, read_trc, write_trc
+from kinematics.io.vicon_csv import parse_vicon_csv, read_vicon_csv
 from kinematics.io.vicon_csv_writer import write_vicon_csv
 
 __all__ = [
@@ -48,6 +48,11 @@ __all__ = [
 ]
 
 _C3D_SIGNATURE = 0x50  # the second byte of every C3D file
+#: The readers of text formats and what they run on the file's bytes.
+_PARSERS: dict[Callable[..., Capture], Callable[[bytes, str], Capture]] = {
+    read_vicon_csv: parse_vicon_csv,
+    read_trc: parse_trc,
+}
 
 
 def _first_cell(head: bytes) -> bytes:
@@ -55,7 +60,7 @@ def _first_cell(head: bytes) -> bytes:
     return line.split(b",", 1)[0].strip().lower()
 
 
-def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
+def read_capture(path: PathLike, *, name: str | None = None, data: bytes | None = None) -> Capture:
     """Read a Vicon Nexus CSV, C3D or TRC file.
 
     The extension picks the reader (``.csv``, ``.c3d``, ``.trc``, any case); a file with
@@ -68,6 +73,9 @@ def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
     name : str, optional
         The file's name for messages (and for the extension), e.g. a web upload's own name
         when ``path`` is a temporary file.
+    data : bytes, optional
+        The file's bytes, when the caller has read them already: a Vicon CSV or TRC file is
+        parsed from them (a C3D file is always read from ``path``).
 
     Returns
     -------
@@ -78,7 +86,11 @@ def read_capture(path: PathLike, *, name: str | None = None) -> Capture:
     KinematicsInputError
         A file of none of these formats, or any problem the reader finds.
     """
-    return _reader_of(path, name)(path, name=name)
+    reader = _reader_of(path, name)
+    parse = _PARSERS.get(reader) if data is not None else None
+    if parse is not None and data is not None:
+        return parse(data, source_name(path, name))
+    return reader(path, name=name)
 
 
 def read_untrusted(
