@@ -12,4 +12,10 @@ gc.disable()
 
 from kinematics.cli import main  # noqa: E402
 
-sys.exit(main())
+code = main()
+# The interpreter's finalization still runs one collection whatever gc.disable() says, which
+# walks those same objects (0.1-0.2 s after a process run). Frozen, they are skipped; they
+# hold no file or other resource (the command has closed its files), and reference counting
+# still frees everything that is not in a cycle.
+gc.freeze()
+sys.exit(code)

@@ -11,7 +11,7 @@ import dataclasses
 import hashlib
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,30 +26,40 @@ if TYPE_CHECKING:
 EXIT_BAD_INPUT = 2
 
 
-def _read_and_hash(path: Path) -> tuple[bytes | None, str | None]:
-    """The file's bytes and their SHA-256; ``(None, None)`` when it cannot be read (the
-    reader then says why, as for any unreadable file)."""
+def _load(read_capture: Callable[..., Capture], path: Path) -> tuple[Capture, str | None]:
+    """The capture of ``path`` and the SHA-256 of its bytes.
+
+    A file that cannot be read is left to the reader, which says why (the checksum is then
+    never asked for).
+    """
     try:
-        data = path.read_bytes()
+        data: bytes | None = path.read_bytes()
     except OSError:
-        return None, None
-    return data, hashlib.sha256(data).hexdigest()
+        data = None
+    capture = read_capture(path, data=data)
+    return capture, None if data is None else hashlib.sha256(data).hexdigest()
 
 
 def _read_inputs(paths: Sequence[Path]) -> tuple[list[Capture], dict[str, str]]:
-    """The captures of ``paths`` and the SHA-256 of each file, by file name."""
+    """The captures of ``paths`` and the SHA-256 of each file, by file name.
+
+    The files are read, parsed and hashed on a thread while the rest of the library and its
+    compiled kernels are loaded: reading, the parser's kernels and hashlib release the GIL.
+    The readers are imported first, on this thread, so that the reading thread imports
+    nothing while this one imports the processing modules (the two would otherwise wait on
+    each other's half-imported modules).
+    """
+    from kinematics.io import read_capture
+
     with ThreadPoolExecutor(max_workers=1) as reading:
-        # Reading a file and hashlib release the GIL: the files are read and their checksums
-        # computed on this thread while the library and its compiled kernels are loaded,
-        # which is why the library is imported only once the reads are queued.
-        loaded = [reading.submit(_read_and_hash, p) for p in paths]
-        from kinematics import pipeline
+        loaded = [reading.submit(_load, read_capture, p) for p in paths]
+        from kinematics import pipeline  # noqa: F401  (loaded while the files are parsed)
 
         captures: list[Capture] = []
         checksums: dict[str, str] = {}
         for path, done in zip(paths, loaded, strict=True):
-            data, checksum = done.result()
-            captures.append(pipeline.read(path, data=data))
+            capture, checksum = done.result()
+            captures.append(capture)
             if checksum is not None:
                 checksums[path.name] = checksum
     return captures, checksums

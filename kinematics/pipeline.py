@@ -43,13 +43,11 @@ from kinematics.task import Mapped, arm_mapping, task_result
 SIDES = SIDE.values  # "auto", "right", "left"
 
 
-def read(path: str | Path, *, name: str | None = None, data: bytes | None = None) -> Capture:
-    """Read a Vicon CSV, C3D or TRC file (``name`` overrides the file name in messages;
-    ``data``, the file's bytes when they are read already: see
-    :func:`kinematics.io.read_capture`)."""
+def read(path: str | Path, *, name: str | None = None) -> Capture:
+    """Read a Vicon CSV, C3D or TRC file (``name`` overrides the file name in messages)."""
     from kinematics.io import read_capture
 
-    return read_capture(path, name=name, data=data)
+    return read_capture(path, name=name)
 
 
 def _check_options(options: ProcessOptions, rate_hz: float | None = None) -> None:

@@ -1,5 +1,6 @@
 """The command line as other programs call it: exact forms, outputs, exit statuses."""
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -75,7 +76,10 @@ def test_process_writes_mot_angles_trc_and_report_that_match_the_truth(simulated
         # The files hold a fixed number of decimals: compare at the written precision.
         np.testing.assert_allclose(got, truth[name], atol=0.01)
     report = json.loads((out / "report.json").read_text())
-    assert set(report["input_checksums"]) == {"ref1.csv", "ref2.csv", "grasp.csv"}
+    assert report["input_checksums"] == {
+        name: hashlib.sha256((simulated / name).read_bytes()).hexdigest()
+        for name in ("ref1.csv", "ref2.csv", "grasp.csv")
+    }
     assert report["parameters"]["max_gap"] == 10
     assert report["tasks"][0]["wrist_source"] == "vicon"
 
