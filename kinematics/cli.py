@@ -12,7 +12,7 @@ import hashlib
 import json
 import sys
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,38 +26,45 @@ if TYPE_CHECKING:
 EXIT_BAD_INPUT = 2
 
 
-def _load(read_capture: Callable[..., Capture], path: Path) -> tuple[Capture, str | None]:
-    """The capture of ``path`` and the SHA-256 of its bytes.
-
-    A file that cannot be read is left to the reader, which says why (the checksum is then
-    never asked for).
-    """
+def _read_and_hash(path: Path) -> tuple[bytes | None, str | None]:
+    """The file's bytes and their SHA-256; ``(None, None)`` when it cannot be read (the
+    reader then says why, as for any unreadable file)."""
     try:
-        data: bytes | None = path.read_bytes()
+        data = path.read_bytes()
     except OSError:
-        data = None
-    capture = read_capture(path, data=data)
-    return capture, None if data is None else hashlib.sha256(data).hexdigest()
+        return None, None
+    return data, hashlib.sha256(data).hexdigest()
+
+
+def _parse(
+    read_capture: Callable[..., Capture], path: Path, read: Future[tuple[bytes | None, str | None]]
+) -> tuple[Capture, str | None]:
+    data, checksum = read.result()
+    return read_capture(path, data=data), checksum
 
 
 def _read_inputs(paths: Sequence[Path]) -> tuple[list[Capture], dict[str, str]]:
     """The captures of ``paths`` and the SHA-256 of each file, by file name.
 
-    The files are read, parsed and hashed on a thread while the rest of the library and its
-    compiled kernels are loaded: reading, the parser's kernels and hashlib release the GIL.
-    The readers are imported first, on this thread, so that the reading thread imports
-    nothing while this one imports the processing modules (the two would otherwise wait on
-    each other's half-imported modules).
+    The files are read, hashed and parsed on one thread while the library and its compiled
+    kernels are loaded on this one: reading, hashlib and the parser's kernels release the
+    GIL. The reads start before any of the library is imported; the parsing once the
+    readers are (imported here, so that the reading thread imports nothing while this one
+    imports the processing modules: the two would otherwise wait on each other's
+    half-imported modules).
     """
-    from kinematics.io import read_capture
-
     with ThreadPoolExecutor(max_workers=1) as reading:
-        loaded = [reading.submit(_load, read_capture, p) for p in paths]
+        read = [reading.submit(_read_and_hash, p) for p in paths]
+        from kinematics.io import read_capture
+
+        parsed = [
+            reading.submit(_parse, read_capture, p, r) for p, r in zip(paths, read, strict=True)
+        ]
         from kinematics import pipeline  # noqa: F401  (loaded while the files are parsed)
 
         captures: list[Capture] = []
         checksums: dict[str, str] = {}
-        for path, done in zip(paths, loaded, strict=True):
+        for path, done in zip(paths, parsed, strict=True):
             capture, checksum = done.result()
             captures.append(capture)
             if checksum is not None:

@@ -20,13 +20,14 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 
+import numba
 import numpy as np
 
 from kinematics.errors import KinematicsInputError
 from kinematics.gaps import stack_markers
 from kinematics.horn import best_rotation
 from kinematics.io.osim_parts import Frame, Joint, OsimModel
-from kinematics.jit import kernel
+from kinematics.jit import kernel, typed_kernel
 from kinematics.parallel import share_frames
 
 #: At most this many translation and rotation axes per joint (OpenSim's CustomJoint).
@@ -214,7 +215,22 @@ def _pose_frame(  # type: ignore[no-untyped-def]
                     pose[i, k] = tmp[i, k]
 
 
-@kernel
+_I1, _I2, _F2, _F3 = (
+    numba.int64[::1],
+    numba.int64[:, ::1],
+    numba.float64[:, ::1],
+    numba.float64[:, :, ::1],
+)
+
+
+# Typed, so loaded with the library (while the command line parses its inputs) rather than
+# at the first fit, when the writers wait for it. rigid_fit passes arrays of these layouts.
+@typed_kernel(
+    numba.void(
+        _I1, _F3, _F3, numba.bool_[::1], _I2, _F3, _I2, _F3, _I1, _F2, _F2, _F3, numba.int64,
+        _F3, _F2, numba.int64, numba.int64,
+    )
+)  # fmt: skip
 def _fit_frames(  # type: ignore[no-untyped-def]
     parent,
     offset,
@@ -354,9 +370,9 @@ def rigid_fit(
         table.rotation_axis,
         table.marker_joint,
         table.marker_location,
-        np.ascontiguousarray(coordinates, dtype=np.float64),
+        np.require(coordinates, np.float64, ["C", "W"]),
     )
-    whole = np.ascontiguousarray(target, dtype=np.float64) if stacked else None
+    whole = np.require(target, np.float64, ["C", "W"]) if stacked else None
     markers = [] if stacked else [np.asarray(m, dtype=np.float64) for m in target]
 
     def work(ranges: Iterator[tuple[int, int]]) -> None:

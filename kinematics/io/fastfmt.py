@@ -34,10 +34,11 @@ import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from kinematics.io.rawmem import KINDS, BlockTable, load_byte, load_float, store_word
-from kinematics.jit import kernel
+from kinematics.jit import kernel, typed_kernel
 
 __all__ = ["MAX_DIGITS", "format_table", "iter_table", "write_text"]
 
@@ -176,6 +177,45 @@ def _as_matrix(values: np.ndarray) -> np.ndarray:
 
 
 @kernel
+def _round_exactly(a, scale):  # type: ignore[no-untyped-def]
+    """``a * scale`` (``a >= 0``) rounded to an integer as the exact product is, ties to even.
+
+    For the cells whose float product ``p`` lies within an ulp of a half. The product's
+    rounding error ``e`` comes exactly from Dekker's two-product (Veltkamp splits of both
+    factors into 26-bit halves, whose products are exact), so ``a * scale == p + e``
+    exactly. Below 2**52 the side of the half ``h`` next to ``p`` is the sign of
+    ``(p - h) + e``: ``p - h`` is exact (Sterbenz) and a rounded sum keeps the sign of the
+    exact one. From 2**52 on ``p`` is an integer and ``|e| <= 1/2``: ``p`` is the rounded
+    product, a tie having gone to the even integer, as Python rounds it.
+    """
+    p = a * scale
+    if p >= 4503599627370496.0:  # 2**52
+        return p
+    t = a * 134217729.0  # 2**27 + 1
+    a_hi = t - (t - a)
+    a_lo = a - a_hi
+    t = scale * 134217729.0
+    s_hi = t - (t - scale)
+    s_lo = scale - s_hi
+    e = ((a_hi * s_hi - p) + a_hi * s_lo + a_lo * s_hi) + a_lo * s_lo
+    low = math.floor(p)
+    side = (p - (low + 0.5)) + e
+    if side > 0.0 or (side == 0.0 and low % 2.0 == 1.0):
+        return low + 1.0
+    return low
+
+
+_TEXT = numba.types.Array(numba.uint8, 1, "C", readonly=True)  # np.frombuffer of bytes
+
+
+# Typed, so loaded with the library rather than by the first writer, while the others wait
+# for it; iter_table passes arguments of these types.
+@typed_kernel(
+    numba.int64(
+        numba.int64[:, ::1], numba.int64, numba.int64, numba.uint8, _TEXT, _TEXT,
+        numba.uint8[::1], numba.int64[::1],
+    )
+)  # fmt: skip
 def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore[no-untyped-def]
     """Write rows ``lo:hi`` of the blocks of ``layout`` (a :class:`BlockTable`'s) into ``out``.
 
@@ -295,32 +335,3 @@ def _format_rows(layout, lo, hi, sep, newline, nan, out, fault):  # type: ignore
             out[q] = byte
             q += _U1
     return np.int64(q)
-
-
-@kernel
-def _round_exactly(a, scale):  # type: ignore[no-untyped-def]
-    """``a * scale`` (``a >= 0``) rounded to an integer as the exact product is, ties to even.
-
-    For the cells whose float product ``p`` lies within an ulp of a half. The product's
-    rounding error ``e`` comes exactly from Dekker's two-product (Veltkamp splits of both
-    factors into 26-bit halves, whose products are exact), so ``a * scale == p + e``
-    exactly. Below 2**52 the side of the half ``h`` next to ``p`` is the sign of
-    ``(p - h) + e``: ``p - h`` is exact (Sterbenz) and a rounded sum keeps the sign of the
-    exact one. From 2**52 on ``p`` is an integer and ``|e| <= 1/2``: ``p`` is the rounded
-    product, a tie having gone to the even integer, as Python rounds it.
-    """
-    p = a * scale
-    if p >= 4503599627370496.0:  # 2**52
-        return p
-    t = a * 134217729.0  # 2**27 + 1
-    a_hi = t - (t - a)
-    a_lo = a - a_hi
-    t = scale * 134217729.0
-    s_hi = t - (t - scale)
-    s_lo = scale - s_hi
-    e = ((a_hi * s_hi - p) + a_hi * s_lo + a_lo * s_hi) + a_lo * s_lo
-    low = math.floor(p)
-    side = (p - (low + 0.5)) + e
-    if side > 0.0 or (side == 0.0 and low % 2.0 == 1.0):
-        return low + 1.0
-    return low

@@ -35,9 +35,10 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import numba
 import numpy as np
 
-from kinematics.jit import kernel
+from kinematics.jit import kernel, typed_kernel
 
 __all__ = ["PAD", "CellError", "PaddedText", "RowLengthError", "digit_lines_end", "parse_rows"]
 
@@ -59,6 +60,10 @@ _BELOW = np.array([(1 << 8 * k) - 1 for k in range(9)], np.uint64)  # the low k 
 _1, _7, _8, _56, _BYTE = (np.uint64(v) for v in (1, 7, 8, 56, 0xFF))
 _OK, _SLOW, _BAD = 0, 1, 2  # what the kernel made of a cell
 _pool: tuple[int, ThreadPoolExecutor] | None = None
+#: The text the kernels read (:func:`_byte_view`). The kernels that parse are typed, so they
+#: are loaded with the library: a reader on another thread (the command line's) then never
+#: waits for the compiler.
+_BYTES_IN = numba.types.Array(numba.uint8, 1, "C", readonly=True)
 
 
 class CellError(ValueError):
@@ -138,7 +143,7 @@ def parse_rows(
     data = text.data
     if stop <= start:
         return np.empty((0, n_cols))
-    x = np.frombuffer(data, np.uint8)
+    x = _byte_view(data)
     # rows are read in place up to the last line break, which ends every loop of the kernels
     end = stop if data[stop - 1] == _NL else data.rfind(b"\n", start, stop) + 1 or start
     bounds = [start]
@@ -149,7 +154,7 @@ def parse_rows(
     rows = _map(lambda piece: int(_count_lines(x, piece[2], piece[3])), pieces)
     if end < stop:  # a last row without line break: parsed from a copy that has one
         tail = data[end:stop] + b"\n"
-        pieces.append((tail, np.frombuffer(tail, np.uint8), 0, len(tail)))
+        pieces.append((tail, _byte_view(tail), 0, len(tail)))
         rows.append(1)
     row0 = np.cumsum([0, *rows]).tolist()
     out = np.empty((row0[-1], n_cols))
@@ -190,7 +195,15 @@ def parse_rows(
 def digit_lines_end(data: bytes, pos: int) -> int:
     """Offset just past the first line break at or after ``pos`` that a digit does not
     follow (where rows starting with a number stop); ``len(data)`` when there is none."""
-    return int(_digit_lines_end(np.frombuffer(data, np.uint8), max(pos, 0)))
+    return int(_digit_lines_end(_byte_view(data), max(pos, 0)))
+
+
+def _byte_view(data: bytes) -> np.ndarray:
+    """The bytes as a read-only uint8 array (no copy): the one type the kernels are typed for,
+    whatever buffer ``data`` is."""
+    x = np.frombuffer(data, np.uint8)
+    x.flags.writeable = False
+    return x
 
 
 def _map(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
@@ -235,7 +248,7 @@ def _digits8(w: np.uint64, n: int) -> np.uint64:
     return w * np.uint64(n > 0)
 
 
-@kernel
+@typed_kernel((_BYTES_IN, numba.int64, numba.int64))
 def _count_lines(x: np.ndarray, lo: int, hi: int) -> int:
     n, i = 0, lo
     while i + 8 * 255 <= hi:  # a byte of ``acc`` counts up to 255 line breaks
@@ -249,7 +262,7 @@ def _count_lines(x: np.ndarray, lo: int, hi: int) -> int:
     return n
 
 
-@kernel
+@typed_kernel((_BYTES_IN, numba.int64))
 def _digit_lines_end(x: np.ndarray, i: int) -> int:
     while i + 8 <= x.size:
         words = 8 if i + 64 <= x.size else 1  # 64 bytes at a time, the last 8 by 8
@@ -271,6 +284,76 @@ def _digit_lines_end(x: np.ndarray, i: int) -> int:
 
 
 @kernel
+def _cell(x: np.ndarray, i: int, sep: int) -> tuple[float, int, int]:
+    """Read the cell starting at byte ``i``, one byte at a time: (value, end, status).
+
+    The cell ends at the next separator or line break (there is one further on: the loops
+    need no other bound); an empty cell, or a lone CR before the line break, is NaN.
+    """
+    c = x[i]
+    if c == sep or c == _NL:
+        return np.nan, i, _OK
+    if c == _CR and x[i + 1] == _NL:
+        return np.nan, i + 1, _OK
+    while c == 32 or (c >= 9 and c <= 13 and c != _NL and c != sep):  # spaces before
+        i += 1
+        c = x[i]
+    neg = c == 45
+    i += neg or c == 43
+    c = x[i]
+    m, first, point = 0, i, -1
+    while True:  # the digits and the point (a second point ends the loop)
+        if c >= 48 and c <= 57:
+            m = m * 10 + (c - 48)
+        elif c == 46 and point < 0:
+            point = i
+        else:
+            break
+        i += 1
+        c = x[i]
+    n_dig = i - first - (point >= 0)
+    scale = 0 if point < 0 else point + 1 - i
+    value, status = 0.0, _OK
+    if n_dig == 0:  # nan or inf, else not a number
+        c1 = x[i + 1] | 32 if c != _NL and c != sep else 0
+        c2 = x[i + 2] | 32 if c1 == 97 or c1 == 110 else 0  # "a", "n": i + 2 is in x
+        if i == first and (c | 32, c1, c2) == (110, 97, 110):
+            value = np.nan
+        elif i == first and (c | 32, c1, c2) == (105, 110, 102):
+            value = np.inf
+        else:
+            status = _BAD
+        i += 3 * (status == _OK)
+        c = x[i]
+    elif c == 69 or c == 101:  # the exponent
+        i += 1
+        exp_neg = x[i] == 45
+        i += exp_neg or x[i] == 43
+        exp, exp_first = 0, i
+        while x[i] >= 48 and x[i] <= 57:
+            exp = exp * 10 + (x[i] - 48) if exp < 100_000 else exp
+            i += 1
+        c = x[i]
+        status = _BAD if i == exp_first else status
+        scale += -exp if exp_neg else exp
+    while c == 32 or (c >= 9 and c <= 13 and c != _NL and c != sep):  # spaces after
+        i += 1
+        c = x[i]
+    if status == _BAD or (c != sep and c != _NL):
+        while x[i] != sep and x[i] != _NL:
+            i += 1
+        return np.nan, i, _BAD
+    if n_dig > _DIGITS or (m != 0 and (m > _EXACT or scale > 22 or scale < -22)):
+        return np.nan, i, _SLOW  # n_dig > 18: the mantissa may have left int64
+    if n_dig and m != 0:
+        value = m * _POW10[scale] if scale >= 0 else m / _POW10[-scale]
+    return -value if neg else value, i, status
+
+
+@typed_kernel(
+    (_BYTES_IN, numba.int64, numba.int64, numba.int64, numba.int64, numba.float64[::1],
+     numba.int64[::1])
+)  # fmt: skip
 def _parse_piece(
     x: np.ndarray, lo: int, hi: int, n_cols: int, sep: int, out: np.ndarray, slow: np.ndarray
 ) -> tuple[int, int, int, int, int, int]:
@@ -348,70 +431,3 @@ def _parse_piece(
             row, col = row + 1, 0
             if at >= hi:
                 return -1, 0, bad, bad_at, bad_end, n_slow
-
-
-@kernel
-def _cell(x: np.ndarray, i: int, sep: int) -> tuple[float, int, int]:
-    """Read the cell starting at byte ``i``, one byte at a time: (value, end, status).
-
-    The cell ends at the next separator or line break (there is one further on: the loops
-    need no other bound); an empty cell, or a lone CR before the line break, is NaN.
-    """
-    c = x[i]
-    if c == sep or c == _NL:
-        return np.nan, i, _OK
-    if c == _CR and x[i + 1] == _NL:
-        return np.nan, i + 1, _OK
-    while c == 32 or (c >= 9 and c <= 13 and c != _NL and c != sep):  # spaces before
-        i += 1
-        c = x[i]
-    neg = c == 45
-    i += neg or c == 43
-    c = x[i]
-    m, first, point = 0, i, -1
-    while True:  # the digits and the point (a second point ends the loop)
-        if c >= 48 and c <= 57:
-            m = m * 10 + (c - 48)
-        elif c == 46 and point < 0:
-            point = i
-        else:
-            break
-        i += 1
-        c = x[i]
-    n_dig = i - first - (point >= 0)
-    scale = 0 if point < 0 else point + 1 - i
-    value, status = 0.0, _OK
-    if n_dig == 0:  # nan or inf, else not a number
-        c1 = x[i + 1] | 32 if c != _NL and c != sep else 0
-        c2 = x[i + 2] | 32 if c1 == 97 or c1 == 110 else 0  # "a", "n": i + 2 is in x
-        if i == first and (c | 32, c1, c2) == (110, 97, 110):
-            value = np.nan
-        elif i == first and (c | 32, c1, c2) == (105, 110, 102):
-            value = np.inf
-        else:
-            status = _BAD
-        i += 3 * (status == _OK)
-        c = x[i]
-    elif c == 69 or c == 101:  # the exponent
-        i += 1
-        exp_neg = x[i] == 45
-        i += exp_neg or x[i] == 43
-        exp, exp_first = 0, i
-        while x[i] >= 48 and x[i] <= 57:
-            exp = exp * 10 + (x[i] - 48) if exp < 100_000 else exp
-            i += 1
-        c = x[i]
-        status = _BAD if i == exp_first else status
-        scale += -exp if exp_neg else exp
-    while c == 32 or (c >= 9 and c <= 13 and c != _NL and c != sep):  # spaces after
-        i += 1
-        c = x[i]
-    if status == _BAD or (c != sep and c != _NL):
-        while x[i] != sep and x[i] != _NL:
-            i += 1
-        return np.nan, i, _BAD
-    if n_dig > _DIGITS or (m != 0 and (m > _EXACT or scale > 22 or scale < -22)):
-        return np.nan, i, _SLOW  # n_dig > 18: the mantissa may have left int64
-    if n_dig and m != 0:
-        value = m * _POW10[scale] if scale >= 0 else m / _POW10[-scale]
-    return -value if neg else value, i, status

@@ -240,3 +240,12 @@ def test_more_cells_left_to_float_than_the_first_room_are_all_parsed():
     data = ("\n".join(cells) + "\n").encode()
     out = fastparse.parse_rows(fastparse.PaddedText.of(data), 0, len(data), 1)
     assert out[:, 0].tolist() == [float(c) for c in cells]
+
+
+def test_a_writable_buffer_parses_as_its_bytes() -> None:
+    data = b"1,2.5\n-3,\n4,5e-3\n"
+    writable = bytearray(data)
+    got = fastparse.parse_rows(fastparse.PaddedText.of(writable), 0, len(writable), 2)
+    np.testing.assert_array_equal(got, parse(data.decode(), 2))
+    assert fastparse.digit_lines_end(writable, 0) == fastparse.digit_lines_end(data, 0)
+    assert bytes(writable) == data  # read in place, never written
