@@ -10,11 +10,13 @@ prints, without asserting anything:
   the 3D view's markers) and in all, from the browser's Resource Timing ``transferSize``,
   and what was transferred before the first curve (every resource whose response ended
   before the ``uji:firstCurve`` mark);
-- time to first curve: from the start of navigation to every group of curves drawn (the
-  ``uji:firstCurve`` mark of static/js/trial/curves.js; all groups are one figure, so the first
-  curve and the last appear together), with the renderer's main-thread busy time and the CPU
-  seconds of all the browser's processes until then (both less sensitive than wall time to
-  other work on the machine);
+- time to first curve: from the start of navigation to the first group's row of curves on
+  screen (the ``uji:firstCurve`` mark of static/js/trial/curves.js, which draws each group as
+  a figure of its own, the first one first), and to every group drawn (``uji:allCurves``:
+  the other rows are drawn one by one after the first); for both, the renderer's main-thread
+  busy time and the CPU seconds of all the browser's processes, read when the page said so
+  (``#curves[data-ready]``, then ``#curves[data-all-drawn]``; both less sensitive than wall
+  time to other work on the machine);
 - the time the server takes to build the envelope pyramid of the result (once per result)
   and each response from it, measured in-process (CPU seconds of this process, robust to the
   machine's load, and wall time).
@@ -193,7 +195,8 @@ MEASURE = """() => {
     rows.push([u.pathname + u.search, r.transferSize, r.encodedBodySize, r.decodedBodySize,
                r.responseEnd <= first]);
   }
-  return { rows, firstCurve: first, anglesLoaded: mark('anglesLoaded'),
+  return { rows, firstCurve: first, allCurves: mark('allCurves'),
+           anglesLoaded: mark('anglesLoaded'),
            modules: mark('modules'), dcl: nav.domContentLoadedEventEnd,
            requestStart: nav.requestStart, responseStart: nav.responseStart,
            responseEnd: nav.responseEnd,
@@ -224,10 +227,14 @@ def visit(page, url: str, browser_cdp) -> dict:
     before, cpu0 = busy(cdp), browser_cpu(browser_cdp)
     page.goto(url)
     page.wait_for_selector("#curves[data-ready=true]", timeout=120_000)
-    after, cpu1 = busy(cdp), browser_cpu(browser_cdp)
+    first, cpu1 = busy(cdp), browser_cpu(browser_cdp)
+    page.wait_for_selector("#curves[data-all-drawn=true]", timeout=120_000)
+    every, cpu2 = busy(cdp), browser_cpu(browser_cdp)
     m = page.evaluate(MEASURE)
-    m["busy"] = {k: after[k] - before[k] for k in BUSY}
+    m["busy"] = {k: first[k] - before[k] for k in BUSY}
     m["cpu"] = cpu1 - cpu0
+    m["busy_all"] = {k: every[k] - before[k] for k in BUSY}
+    m["cpu_all"] = cpu2 - cpu0
     # Let the page load the level the plot's width needs (pages without it have no bucket).
     page.wait_for_function(
         "() => !document.getElementById('plot-curves').dataset.bucket"
@@ -264,13 +271,14 @@ def report(title: str, m: dict) -> None:
     print(f"  from navigation start: page asked {m['requestStart']:.0f} ms, its first byte "
           f"{m['responseStart']:.0f} ms, its last byte {m['responseEnd']:.0f} ms; the page's "
           f"modules start {m['modules'] or 0:.0f} ms (plotly.js evaluated); DOMContentLoaded "
-          f"{m['dcl']:.0f} ms, angles in memory {m['anglesLoaded']:.0f} ms, every curve drawn "
-          f"(time to first curve) {m['firstCurve']:.0f} ms; drawn as min-max envelope: "
-          f"{m['decimated']}")  # fmt: skip
-    b = m["busy"]
-    print(f"  renderer main thread busy until the curves were drawn: {b['TaskDuration']:.2f} s "
-          f"(script {b['ScriptDuration']:.2f} s, layout {b['LayoutDuration']:.2f} s); the "
-          f"browser's processes used {m['cpu']:.2f} s of CPU")  # fmt: skip
+          f"{m['dcl']:.0f} ms, angles in memory {m['anglesLoaded']:.0f} ms, first row of curves "
+          f"on screen (time to first curve) {m['firstCurve']:.0f} ms, every row drawn "
+          f"{m['allCurves']:.0f} ms; drawn as min-max envelope: {m['decimated']}")  # fmt: skip
+    for what, b, cpu in (("the first curve", m["busy"], m["cpu"]),
+                         ("every row was drawn", m["busy_all"], m["cpu_all"])):  # fmt: skip
+        print(f"  renderer main thread busy until {what}: {b['TaskDuration']:.2f} s (script "
+              f"{b['ScriptDuration']:.2f} s, layout {b['LayoutDuration']:.2f} s); the "
+              f"browser's processes used {cpu:.2f} s of CPU")  # fmt: skip
 
 
 def main() -> None:
@@ -312,7 +320,7 @@ def log_in(context, base: str):
 def measure_in_browser(base: str, trial_path: str, repeat: int) -> None:
     from playwright.sync_api import sync_playwright
 
-    cold, warm, cold_busy, warm_busy, cold_cpu, warm_cpu = [], [], [], [], [], []
+    visits: dict[str, list[dict]] = {"cold": [], "warm": []}
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         browser_cdp = browser.new_browser_cdp_session()
@@ -322,28 +330,27 @@ def measure_in_browser(base: str, trial_path: str, repeat: int) -> None:
             page = log_in(context, base)
             first = visit(page, base + trial_path, browser_cdp)
             second = visit(page, base + trial_path, browser_cdp)
-            cold_cpu.append(first["cpu"])
-            warm_cpu.append(second["cpu"])
-            cold.append(first["firstCurve"])
-            warm.append(second["firstCurve"])
-            cold_busy.append(first["busy"]["TaskDuration"])
-            warm_busy.append(second["busy"]["TaskDuration"])
+            visits["cold"].append(first)
+            visits["warm"].append(second)
             if i == 0:
                 report("cold cache (first visit)", first)
                 report("warm cache (second visit, same browser)", second)
                 measure_3d(page)
             context.close()
         browser.close()
-    print(f"\ntime to first curve over {repeat} fresh browser profiles (ms from navigation "
-          f"start): cold median {statistics.median(cold):.0f} (min {min(cold):.0f}, max "
-          f"{max(cold):.0f}); warm median {statistics.median(warm):.0f} (min {min(warm):.0f}, "
-          f"max {max(warm):.0f})")  # fmt: skip
-    print(f"renderer main thread busy until then (s): cold median "
-          f"{statistics.median(cold_busy):.2f}, warm median "
-          f"{statistics.median(warm_busy):.2f}")  # fmt: skip
-    cpu_cold, cpu_warm = statistics.median(cold_cpu), statistics.median(warm_cpu)
-    print(f"CPU of the browser's processes until then (s, user + sys): cold median "
-          f"{cpu_cold:.2f}, warm median {cpu_warm:.2f}")  # fmt: skip
+    print(f"\nover {repeat} fresh browser profiles, medians (min-max) of each visit:")
+    for what, mark, busy_key, cpu_key in (
+        ("first curve", "firstCurve", "busy", "cpu"),
+        ("every row drawn", "allCurves", "busy_all", "cpu_all"),
+    ):
+        for cache in ("cold", "warm"):
+            ms = [v[mark] for v in visits[cache]]
+            task = statistics.median(v[busy_key]["TaskDuration"] for v in visits[cache])
+            cpu = statistics.median(v[cpu_key] for v in visits[cache])
+            print(f"  {what}, {cache} cache: {statistics.median(ms):.0f} ms from navigation "
+                  f"start ({min(ms):.0f}-{max(ms):.0f}); renderer main thread busy until "
+                  f"then {task:.2f} s; CPU of the browser's processes (user + sys) "
+                  f"{cpu:.2f} s")  # fmt: skip
 
 
 def measure_3d(page) -> None:

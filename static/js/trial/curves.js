@@ -1,7 +1,19 @@
-/* The angle curves: every group of the angle dictionary is a row (subplot) of one figure,
- * each with its own legend; the rows share the time axis. The curves are SVG lines, so the
- * page needs no WebGL context for them: browsers keep only a few alive, and the 3D view
- * needs one.
+/* The angle curves: every group of the angle dictionary is a row of its own figure
+ * (curve_rows.js), one under the other, with its title, its units axis and its legend on the
+ * right; the rows share the time axis. The curves are SVG lines, so the page needs no WebGL
+ * context for them: browsers keep only a few alive, and the 3D view needs one.
+ *
+ * Plotly draws a figure in one go on the page's main thread, and its legends, axes and
+ * traces cost about the same per curve: with all 61 curves in one figure nothing was on
+ * screen until all were drawn. So the first row is drawn first, and the others one after
+ * the other, each in a task of its own after the previous one is on screen, which leaves
+ * the page free to answer the reader between them. Their sections (titles and heights) are
+ * laid out at once, so nothing moves while they are drawn. The rows stay one figure to the
+ * reader: a zoom or pan of any row is applied to the others (each follows, none answers
+ * back: a row told the window shown already leaves it as it is), the window shown is loaded
+ * once for all rows, a click on any curve picks a time, and the 3D view's frame and the
+ * named events are lines across every row. A row drawn late is drawn as the others are
+ * now: the same samples, window, cursor and events.
  *
  * A plot a thousand pixels wide cannot show 60,000 samples, and loading them all before the
  * first curve is slow: each curve is drawn from its min-max envelope (series.js), which
@@ -9,260 +21,198 @@
  * and after every zoom or pan, the window shown is loaded again at the level the plot's
  * width needs, down to single frames. */
 import { CONFIG, Plotly, fixHeight, mark, setStatus } from "./common.js";
+import { buildRows, cursorIndex, plotShare, rowHeight, rowLayout, rowShapes, rowTraces,
+  sameRange, shareLayout, xRangeOf } from "./curve_rows.js";
 import { chooseBucket, fetchFirst, fetchWindow, frameWindow, seriesOf } from "./series.js";
 
-const PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
-  "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22"];
-const DASH = { flexion: "solid", abduction: "dash", deviation: "dash", axial: "dot",
-  arm: "solid" };
-const FILL_COLOUR = "rgba(255, 165, 0, 0.18)";
-const EVENT_COLOUR = "#2e7d32";
-const ROW_PX = 250;
-const GAP_PX = 56;
-// Below this width (px) the legends take a larger share of the figure's width.
-const NARROW_PX = 640;
-// Plotly's default for linear axes ("hide past div") measures every tick label after it is
-// drawn, a layout of the page each, to hide those that would cross the figure's edge; the
-// margins keep the labels inside the figure, so they are drawn as they are.
-const TICK_OVERFLOW = "allow";
+/* Resolves once the page has been painted: after the next frame's rendering. */
+function afterPaint() {
+  return new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
+}
 
-/* Union of [start, stop) index runs, merged where they touch. */
-export function mergeRuns(lists) {
-  const all = [].concat(...lists).sort((a, b) => a[0] - b[0]);
-  const out = [];
-  for (const run of all) {
-    const last = out[out.length - 1];
-    if (last && run[0] <= last[1]) {
-      last[1] = Math.max(last[1], run[1]);
-    } else {
-      out.push([run[0], run[1]]);
-    }
+/* The section of one row: its title (with the count of gap-filled frames) and its plot. */
+function rowSection(row, last) {
+  const section = document.createElement("div");
+  section.className = "plot-section curve-row";
+  section.dataset.group = row.group.key;
+  const title = document.createElement("h3");
+  title.textContent = row.group.title;
+  if (row.filled) {
+    const note = document.createElement("span");
+    note.className = "filled-note";
+    note.textContent = row.filled + " frames use gap-filled markers (shaded)";
+    title.append(note);
   }
-  return out;
+  const plot = document.createElement("div");
+  plot.className = "plot curve-plot";
+  fixHeight(plot, rowHeight(last));
+  section.append(title, plot);
+  return { section, plot };
 }
 
-/* Shaded rectangles over [start, stop) frame-index runs; frame index i is at i / rate s. */
-function fillShapes(runs, rate) {
-  return runs.map((r) => ({
-    type: "rect", xref: "x", yref: "paper", y0: 0, y1: 1, layer: "below",
-    x0: (r[0] - 0.5) / rate, x1: (r[1] - 0.5) / rate,
-    fillcolor: FILL_COLOUR, line: { width: 0 },
-  }));
-}
-
-function groupTraces(group, header, axis, legend) {
-  const present = new Set(header.names);
-  // Colour by joint and dash by kind (flexion, abduction, axial); the arm's angles all
-  // have kind "arm", so there each angle gets its own colour.
-  const colourKey = group.angles.every((a) => a.kind === "arm") ? "name" : "joint";
-  const keys = [...new Set(group.angles.map((a) => a[colourKey]))];
-  const traces = [];
-  const names = [];
-  const runs = [];
-  for (const angle of group.angles) {
-    if (!present.has(angle.name)) continue;
-    names.push(angle.name);
-    traces.push({
-      type: "scatter", mode: "lines", name: angle.label, legend,
-      xaxis: "x" + axis, yaxis: "y" + axis,
-      line: { width: 1.4, color: PALETTE[keys.indexOf(angle[colourKey]) % PALETTE.length],
-        dash: DASH[angle.kind] || "solid" },
-      hovertemplate: "%{y:.1f} " + angle.unit + "<extra>" + angle.label + "</extra>",
-    });
-    if (header.filled && header.filled[angle.name]) runs.push(header.filled[angle.name]);
-  }
-  return { traces, names, runs: mergeRuns(runs) };
-}
-
-/* Where the plots end and the legends start, as a fraction of the figure's width. */
-function plotShare(width) {
-  return width < NARROW_PX ? 0.6 : 0.8;
-}
-
-function widthLayout(rows, share) {
-  const out = {};
-  rows.forEach((_, i) => {
-    const k = i === 0 ? "" : String(i + 1);
-    out["xaxis" + k + ".domain"] = [0, share];
-    out[(i === 0 ? "legend" : "legend" + (i + 1)) + ".x"] = share + 0.015;
-  });
-  return out;
-}
-
-function curvesFigure(meta, header, width) {
-  const rows = [];
-  for (const group of meta.groups) {
-    const k = rows.length + 1;
-    const built = groupTraces(group, header, k === 1 ? "" : k, k === 1 ? "legend" : "legend" + k);
-    if (built.traces.length) rows.push({ group, built });
-  }
-  const height = rows.length * ROW_PX + (rows.length - 1) * GAP_PX + 60;
-  const rate = header.rate_hz;
-  const share = plotShare(width);
-  const layout = {
-    height, margin: { l: 56, r: 8, t: 30, b: 40 }, hovermode: "x unified",
-    shapes: [], annotations: [], showlegend: true,
-  };
-  let top = 1;
-  rows.forEach(({ group, built }, i) => {
-    const k = i === 0 ? "" : String(i + 1);
-    const span = ROW_PX / (height - 70);
-    const gap = GAP_PX / (height - 70);
-    const domain = [Math.max(0, top - span), top];
-    top = domain[0] - gap;
-    layout["xaxis" + k] = { anchor: "y" + k, domain: [0, share], zeroline: false,
-      matches: i === 0 ? undefined : "x", ticklabeloverflow: TICK_OVERFLOW,
-      title: i === rows.length - 1 ? { text: "time (s)" } : undefined };
-    layout["yaxis" + k] = { anchor: "x" + k, domain, zeroline: true,
-      ticklabeloverflow: TICK_OVERFLOW, zerolinecolor: "#ccc", title: { text: group.unit } };
-    layout[i === 0 ? "legend" : "legend" + (i + 1)] = { x: share + 0.015, xanchor: "left",
-      y: domain[1], yanchor: "top", yref: "paper", font: { size: 11 }, tracegroupgap: 2 };
-    const n = built.runs.reduce((s, r) => s + r[1] - r[0], 0);
-    layout.annotations.push({ xref: "paper", yref: "paper", x: 0, y: domain[1],
-      yanchor: "bottom", xanchor: "left", showarrow: false, align: "left",
-      text: "<b>" + group.title + "</b>" + (n ? "  <span style='color:#9a6200'>" + n +
-        " frames use gap-filled markers (shaded)</span>" : ""), font: { size: 13 } });
-    for (const shape of fillShapes(built.runs, rate)) {
-      layout.shapes.push({ ...shape, xref: "x" + k, yref: "y" + k + " domain" });
-    }
-  });
-  // The 3D view's frame, as a line across every row (moved by the frame slider).
-  layout.shapes.push({ type: "line", xref: "x", yref: "paper", x0: 0, x1: 0, y0: 0, y1: 1,
-    line: { color: "#d62728", width: 1 }, visible: false });
-  return { rows, layout, traces: [].concat(...rows.map((r) => r.built.traces)),
-    names: [].concat(...rows.map((r) => r.built.names)) };
-}
-
-/* The x and y of every trace from one response of the envelope. */
-function drawnData(fig, table) {
-  const series = seriesOf(table);
-  const xs = [], ys = [];
-  for (const name of fig.names) {
-    const d = series.get(name);
-    xs.push(d.x);
-    ys.push(d.y);
-  }
-  return { x: xs, y: ys, bucket: table.header.bucket, start: table.header.start,
-    stop: table.header.stop };
-}
-
-function plotPixels(div) {
-  return Math.max(200, Math.ceil(div.clientWidth * plotShare(div.clientWidth)));
-}
-
-function sayResolution(div, d) {
-  div.dataset.bucket = String(d.bucket);
-  div.dataset.window = d.start + "-" + d.stop;
-  div.dataset.decimated = String(d.bucket > 1);
-  const el = document.getElementById("curves-resolution");
-  if (!el) return;
-  el.textContent = d.bucket > 1
-    ? "on screen each curve is its min–max envelope (the lowest and highest value of every " +
-      d.bucket + " frames, so no peak is lost); zoom in to see single frames."
-    : "each curve is drawn from every frame.";
-}
-
-/* Load and draw the window shown at the level the plot needs, now and after every zoom or
- * pan; a response that a newer request overtook is dropped. */
-function followZoom(div, fig, meta, status) {
-  let asked = 0;
-  let shown = meta.firstBucket + ":0:" + meta.nFrames; // drawn first
-  async function show(range) {
-    const [i0, i1] = frameWindow(meta.nFrames, meta.rateHz, range);
-    const bucket = chooseBucket(meta.buckets, i1 - i0, plotPixels(div));
-    const key = bucket + ":" + i0 + ":" + i1;
-    if (key === shown) return;
-    const ticket = ++asked;
-    let table;
-    try {
-      table = await fetchWindow(meta, bucket, i0, i1);
-    } catch (err) {
-      setStatus(status, "These frames could not be loaded: " + err.message, true);
-      return;
-    }
-    if (ticket !== asked) return;
-    setStatus(status, "");
-    const d = drawnData(fig, table);
-    await Plotly.restyle(div, { x: d.x, y: d.y });
-    shown = key;
-    sayResolution(div, d);
-  }
-  div.on("plotly_relayout", (ev) => {
-    let range;
-    for (const key of Object.keys(ev)) {
-      const m = /^xaxis\d*\.range\[0\]$/.exec(key);
-      if (m) range = [ev[key], ev[key.replace("[0]", "[1]")]];
-      else if (/^xaxis\d*\.range$/.test(key)) range = ev[key];
-      else if (/^xaxis\d*\.autorange$/.test(key) && ev[key]) range = null;
-    }
-    if (range !== undefined) show(range);
-  });
-  return show(null);
-}
-
-/* Move the legends when the figure crosses the narrow width, either way. */
-function followWidth(div, fig) {
-  let share = plotShare(div.clientWidth);
-  new ResizeObserver(() => {
-    const now = plotShare(div.clientWidth);
-    if (now === share) return;
-    share = now;
-    Plotly.relayout(div, widthLayout(fig.rows, share));
-  }).observe(div);
-}
-
-/* What the curves offer the other sections: a time cursor, and the times clicked. */
-class CurvesLink {
-  constructor(div, cursorShape, rows) {
-    this.div = div;
-    this.cursorShape = cursorShape;
-    this.rows = rows;
-    this.pending = null;
+/* The rows of the curves in `box` (#plot-curves), drawn and kept together; what the curves
+ * offer the other sections: a time cursor, the times clicked and the events drawn. */
+class Curves {
+  constructor(box, meta, header, status) {
+    this.box = box;
+    this.meta = meta;
+    this.status = status;
+    this.rate = header.rate_hz;
+    this.rows = buildRows(meta.groups, header);
+    // What every row shows, drawn or not yet: samples (angle name -> {x, y}) and their
+    // level and window, the time range (null: the whole trial), the legends' share of the
+    // width, the cursor (s, or null) and the events (name -> s).
+    this.view = { series: null, level: null, range: null, share: plotShare(box.clientWidth),
+      cursor: null, events: {} };
+    this.plots = [];
+    this.drawn = [];
     this.listeners = [];
-    div.on("plotly_click", (ev) => {
+    this.pendingCursor = null;
+    this.asked = 0;
+    this.shown = null;
+    const sections = this.rows.map((row, i) => {
+      const { section, plot } = rowSection(row, i === this.rows.length - 1);
+      this.plots.push(plot);
+      return section;
+    });
+    box.replaceChildren(...sections);
+    box.dataset.groups = JSON.stringify(
+      Object.fromEntries(this.rows.map((r) => [r.group.key, r.traces.length])));
+  }
+
+  /* Samples from one response of the envelope, for the rows drawn from now on. */
+  take(table) {
+    const h = table.header;
+    this.view.series = seriesOf(table);
+    this.view.level = { bucket: h.bucket, start: h.start, stop: h.stop };
+  }
+
+  /* Draw row i as the others are now. */
+  async draw(i) {
+    const row = this.rows[i];
+    const plot = this.plots[i];
+    const layout = rowLayout(row, i === this.rows.length - 1, this.rate, this.view);
+    const drawing = Plotly.newPlot(plot, rowTraces(row, this.view.series), layout, CONFIG);
+    // From now on every change of the view reaches this row too (Plotly queues a change
+    // made while a figure is being drawn after the drawing).
+    this.drawn.push(i);
+    plot.on("plotly_relayout", (ev) => this.follow(i, ev));
+    plot.on("plotly_click", (ev) => {
       if (!ev.points || !ev.points.length) return;
       for (const fn of this.listeners) fn(ev.points[0].x);
     });
+    await drawing;
+  }
+
+  /* Draw every row after the first, one per task, each after the previous is on screen. */
+  async drawRest() {
+    for (let i = 1; i < this.rows.length; i++) {
+      await afterPaint();
+      await this.draw(i);
+    }
+  }
+
+  /* A row's plotly_relayout: if it moved the time window (a zoom, a pan, a double click),
+   * move the others to it and load it. The others' own events then carry the window shown
+   * already, and stop there. */
+  follow(i, ev) {
+    const range = xRangeOf(ev);
+    if (range === undefined || sameRange(range, this.view.range)) return;
+    this.view.range = range;
+    const update = range ? { "xaxis.range": range.slice() } : { "xaxis.autorange": true };
+    for (const j of this.drawn) {
+      if (j !== i) Plotly.relayout(this.plots[j], update);
+    }
+    this.show(range);
+  }
+
+  /* Load and draw the window `range` (s; null: the whole trial) at the level the plots'
+   * width needs; a response that a newer request overtook is dropped. */
+  async show(range) {
+    const [i0, i1] = frameWindow(this.meta.nFrames, this.rate, range);
+    const px = Math.max(200, Math.ceil(this.box.clientWidth * this.view.share));
+    const bucket = chooseBucket(this.meta.buckets, i1 - i0, px);
+    const key = bucket + ":" + i0 + ":" + i1;
+    if (key === this.shown) return;
+    const ticket = ++this.asked;
+    let table;
+    try {
+      table = await fetchWindow(this.meta, bucket, i0, i1);
+    } catch (err) {
+      setStatus(this.status, "These frames could not be loaded: " + err.message, true);
+      return;
+    }
+    if (ticket !== this.asked) return;
+    setStatus(this.status, "");
+    this.take(table);
+    await Promise.all(this.drawn.map((j) => {
+      const traces = rowTraces(this.rows[j], this.view.series);
+      return Plotly.restyle(this.plots[j], { x: traces.map((t) => t.x),
+        y: traces.map((t) => t.y) });
+    }));
+    this.shown = key;
+    this.sayResolution();
+  }
+
+  /* The level drawn, in the box's data attributes and in words under the section's title. */
+  sayResolution() {
+    const d = this.view.level;
+    this.box.dataset.bucket = String(d.bucket);
+    this.box.dataset.window = d.start + "-" + d.stop;
+    this.box.dataset.decimated = String(d.bucket > 1);
+    const el = document.getElementById("curves-resolution");
+    if (!el) return;
+    el.textContent = d.bucket > 1
+      ? "on screen each curve is its min–max envelope (the lowest and highest value of every " +
+        d.bucket + " frames, so no peak is lost); zoom in to see single frames."
+      : "each curve is drawn from every frame.";
+  }
+
+  /* Move the legends when the box crosses the narrow width, either way. */
+  followWidth() {
+    new ResizeObserver(() => {
+      const share = plotShare(this.box.clientWidth);
+      if (share === this.view.share) return;
+      this.view.share = share;
+      for (const j of this.drawn) Plotly.relayout(this.plots[j], shareLayout(share));
+    }).observe(this.box);
   }
 
   /* Show the vertical line at time t (s) in every row. */
   showCursor(t) {
-    if (this.pending) cancelAnimationFrame(this.pending);
-    this.pending = requestAnimationFrame(() => {
-      this.pending = null;
-      const s = "shapes[" + this.cursorShape + "]";
-      Plotly.relayout(this.div, { [s + ".x0"]: t, [s + ".x1"]: t, [s + ".visible"]: true });
+    this.view.cursor = t;
+    if (this.pendingCursor) cancelAnimationFrame(this.pendingCursor);
+    this.pendingCursor = requestAnimationFrame(() => {
+      this.pendingCursor = null;
+      for (const j of this.drawn) {
+        const s = "shapes[" + cursorIndex(this.rows[j]) + "]";
+        Plotly.relayout(this.plots[j], { [s + ".x0"]: this.view.cursor,
+          [s + ".x1"]: this.view.cursor, [s + ".visible"]: true });
+      }
     });
   }
 
-  /* Call fn(t) with the time of every click on a curve. */
+  /* Call fn(t) with the time of every click on a curve, in any row. */
   onPick(fn) {
     this.listeners.push(fn);
   }
 
   /* Draw `events` (name -> time in s) as labelled dashed lines across every row. */
   showEvents(events) {
-    const kept = this.div.layout.shapes.slice(0, this.cursorShape + 1);
-    const lines = [];
-    for (const [name, t] of Object.entries(events)) {
-      this.rows.forEach((_, i) => {
-        const k = i === 0 ? "" : String(i + 1);
-        lines.push({ type: "line", xref: "x" + k, yref: "y" + k + " domain", x0: t, x1: t,
-          y0: 0, y1: 1, line: { color: EVENT_COLOUR, width: 1.5, dash: "dash" },
-          label: { text: name, textangle: 0, textposition: "end", xanchor: "left",
-            yanchor: "top", font: { size: 11, color: EVENT_COLOUR } } });
-      });
-    }
-    this.div.dataset.eventLines = String(lines.length);
-    return Plotly.relayout(this.div, { shapes: kept.concat(lines) });
+    this.view.events = { ...events };
+    this.box.dataset.eventLines = String(Object.keys(events).length * this.rows.length);
+    return Promise.all(this.drawn.map((j) => Plotly.relayout(this.plots[j],
+      { shapes: rowShapes(this.rows[j], this.rate, this.view.cursor, this.view.events) })));
   }
 }
 
-/* Load the whole trial's coarse level and draw it, then follow the zoom; the link to the
- * curves, or null if it failed. */
+/* Load the whole trial's coarse level and draw its first row, then the others, and follow
+ * the zoom; the curves (for the cursor and the events), or null if they could not be
+ * loaded. */
 export async function drawCurves(meta) {
   const status = document.getElementById("curves-status");
-  const div = document.getElementById("plot-curves");
+  const box = document.getElementById("plot-curves");
+  const section = document.getElementById("curves");
   setStatus(status, "Loading angles…");
   let table;
   try {
@@ -273,23 +223,25 @@ export async function drawCurves(meta) {
   }
   mark("anglesLoaded");
   setStatus(status, "");
-  const fig = curvesFigure(meta, table.header, div.clientWidth);
-  const d = drawnData(fig, table);
-  const traces = fig.traces.map((t, i) => ({ ...t, x: d.x[i], y: d.y[i] }));
-  fixHeight(div, fig.layout.height);
-  await Plotly.newPlot(div, traces, fig.layout, CONFIG);
+  const curves = new Curves(box, meta, table.header, status);
+  curves.take(table);
+  curves.shown = meta.firstBucket + ":0:" + meta.nFrames;
+  await curves.draw(0);
   // Plotly has drawn when newPlot resolves; the next frame is when it is on screen.
   await new Promise((resolve) => requestAnimationFrame(() => resolve()));
   mark("firstCurve");
-  sayResolution(div, d);
-  div.dataset.groups = JSON.stringify(
-    Object.fromEntries(fig.rows.map((r) => [r.group.key, r.built.traces.length])));
-  const link = new CurvesLink(div, fig.layout.shapes.length - 1, fig.rows);
-  followWidth(div, fig);
-  document.getElementById("curves").dataset.ready = "true";
-  // The level the plot's width needs, once the first curves are on screen.
-  followZoom(div, fig, meta, status).then(() => {
-    document.getElementById("curves").dataset.sharp = "true";
+  curves.sayResolution();
+  curves.followWidth();
+  section.dataset.ready = "true";
+  // The level the plots' width needs is loaded while the other rows are drawn; a row drawn
+  // after it came is drawn from it.
+  const sharp = curves.show(null);
+  curves.drawRest().then(async () => {
+    await new Promise((resolve) => requestAnimationFrame(() => resolve()));
+    mark("allCurves");
+    section.dataset.allDrawn = "true";
+    await sharp;
+    section.dataset.sharp = "true";
   });
-  return link;
+  return curves;
 }

@@ -97,21 +97,24 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     page.click("#trials >> text=Cylinder grasp >> nth=0")
     page.wait_for_url(re.compile(r"/trials/[0-9a-f-]+/$"))
     page.wait_for_selector("#curves[data-ready=true]", timeout=30_000)
+    page.wait_for_selector("#curves[data-all-drawn=true]", timeout=30_000)
     curves = page.locator("#plot-curves")
     per_group = json.loads(curves.get_attribute("data-groups"))
     for group in ("thumb", "index", "middle", "ring", "little", "palm"):
         assert per_group[group] >= 2, per_group
-    # Plotly drew one legend entry (in one legend per group) and one line per trace.
+    # Plotly drew one legend entry (in each group's figure) and one line per trace.
     n_traces = sum(per_group.values())
+    assert curves.locator(".curve-plot").count() == len(per_group)
     assert curves.locator("g[class^=legend] .traces").count() == n_traces
     assert curves.locator(".scatterlayer .trace").count() == n_traces
-    # The index rows shade the 6 frames whose angles use the filled fingertip.
-    assert "6 frames use gap-filled markers" in curves.inner_text()
+    # The index row shades the 6 frames whose angles use the filled fingertip.
+    assert "6 frames use gap-filled markers" in curves.locator("[data-group=index]").inner_text()
     shaded = page.evaluate(
-        "() => document.getElementById('plot-curves').layout.shapes"
-        ".filter(s => s.type === 'rect').map(s => s.yref)"
+        """() => Object.fromEntries(Array.from(document.querySelectorAll('.curve-row'),
+            (row) => [row.dataset.group, row.querySelector('.curve-plot').layout.shapes
+                .filter((s) => s.type === 'rect').length]))"""
     )
-    assert shaded == ["y4 domain"], shaded  # one run, in the index row (4th group)
+    assert shaded == {**dict.fromkeys(per_group, 0), "index": 1}, shaded  # one run
     first_curve_ms = page.evaluate(
         "() => performance.getEntriesByName('uji:firstCurve')[0].startTime"
     )
@@ -130,11 +133,13 @@ def test_a_user_uploads_a_session_watches_it_run_and_reads_its_curves(
     page.wait_for_function(
         "() => document.getElementById('frame-label').textContent.startsWith('frame 51 ')"
     )
-    # The curves show the 3D view's frame as a line (frame 51 of a 100 Hz trial: 0.5 s).
+    # The curves show the 3D view's frame as a line in every row (frame 51 of a 100 Hz
+    # trial: 0.5 s).
     page.wait_for_function(
-        """() => { const s = document.getElementById('plot-curves').layout.shapes;
-                   const c = s[s.length - 1];
-                   return c.visible === true && Math.abs(c.x0 - 0.5) < 1e-6; }"""
+        """() => Array.from(document.querySelectorAll('#plot-curves .curve-plot')).every((gd) => {
+                   const c = gd.layout.shapes.filter((s) => s.type === 'line' && !s.label);
+                   return c.length === 1 && c[0].visible === true
+                       && Math.abs(c[0].x0 - 0.5) < 1e-6; })"""
     )
     page.screenshot(path=str(artifacts / "6-trial-3d.png"), full_page=True)
     assert page.errors == []

@@ -18,12 +18,16 @@ from ujiweb.studies.services import TrialUpload
 
 pytestmark = [pytest.mark.browser, pytest.mark.integration]
 
-#: Pixel height of each group's plot area (the y axis of its row), by row.
-ROW_HEIGHTS = """() => {
-    const full = document.getElementById('plot-curves')._fullLayout;
-    return Object.keys(full).filter((k) => /^yaxis\\d*$/.test(k)).sort()
-        .map((k) => Math.round(full[k]._length));
-}"""
+#: Pixel height of each group's plot area (the y axis of its row's figure), by row.
+ROW_HEIGHTS = """() => Array.from(document.querySelectorAll('#plot-curves .curve-plot'),
+    (gd) => Math.round(gd._fullLayout.yaxis._length))"""
+
+#: Where each row's plot ends and its legend starts, as a fraction of its figure's width.
+LEGEND_AT = """() => Array.from(document.querySelectorAll('#plot-curves .curve-plot'),
+    (gd) => [gd._fullLayout.xaxis.domain[1], Math.round(gd._fullLayout.legend.x * 1000) / 1000])"""
+#: Whether every row's plot ends at ``share`` of its figure's width.
+LEGENDS_MOVED = """(share) => Array.from(document.querySelectorAll('#plot-curves .curve-plot'))
+    .every((gd) => gd._fullLayout.xaxis.domain[1] === share)"""
 
 
 @pytest.fixture
@@ -53,7 +57,7 @@ def _resize(page, size: dict) -> None:
     moment after the window's resize event, and says so with a relayout event)."""
     page.evaluate(
         """() => { window.relayouts = 0;
-                   document.getElementById('plot-curves')
+                   document.querySelector('#plot-curves .curve-plot')
                        .on('plotly_relayout', () => { window.relayouts += 1; }); }"""
     )
     page.set_viewport_size(size)
@@ -64,7 +68,7 @@ def _open_trial(page, base, session, log_in) -> None:
     log_in(page, base, "alice")
     trial = session.trials.get(position=0)
     page.goto(base + reverse("web:trial", args=[trial.public_id]))
-    page.wait_for_selector("#curves[data-ready=true]")
+    page.wait_for_selector("#curves[data-all-drawn=true]")
 
 
 def test_every_group_keeps_its_height_after_the_3d_view_loads_and_the_window_resizes(
@@ -78,14 +82,30 @@ def test_every_group_keeps_its_height_after_the_3d_view_loads_and_the_window_res
     page.locator("#view3d").scroll_into_view_if_needed()
     page.wait_for_selector("#plot-3d[data-frames]")
     scroll_after_3d = page.evaluate("() => window.scrollY")
+    assert {tuple(at) for at in page.evaluate(LEGEND_AT)} == {(0.8, 0.815)}
     for size in ({"width": 1000, "height": 800}, {"width": 1280, "height": 900}):
         _resize(page, size)
     page.screenshot(path=str(artifacts / "after-resize.png"), full_page=True)
+    assert {tuple(at) for at in page.evaluate(LEGEND_AT)} == {(0.8, 0.815)}
 
     assert page.evaluate(ROW_HEIGHTS) == before
     assert page.locator("#plot-curves").bounding_box()["height"] == figure_height
     # The 3D view stays where the reader scrolled to: nothing above it changed height.
     assert page.evaluate("() => window.scrollY") == scroll_after_3d
+    assert page.errors == []
+
+
+def test_every_rows_legend_moves_when_the_window_crosses_the_narrow_width(
+    page, live_server, processed, log_in
+):
+    _open_trial(page, live_server.url, processed, log_in)
+    assert {tuple(at) for at in page.evaluate(LEGEND_AT)} == {(0.8, 0.815)}
+    page.set_viewport_size({"width": 600, "height": 800})
+    page.wait_for_function(LEGENDS_MOVED, arg=0.6)
+    assert {tuple(at) for at in page.evaluate(LEGEND_AT)} == {(0.6, 0.615)}
+    page.set_viewport_size({"width": 1280, "height": 900})
+    page.wait_for_function(LEGENDS_MOVED, arg=0.8)
+    assert {tuple(at) for at in page.evaluate(LEGEND_AT)} == {(0.8, 0.815)}
     assert page.errors == []
 
 
@@ -142,8 +162,10 @@ def test_the_trial_page_fits_a_420_pixel_wide_screen(
     page.screenshot(path=str(artifacts / "trial-420.png"), full_page=True)
     width = page.evaluate("() => document.documentElement.scrollWidth")
     assert width <= 420, f"the page is {width} px wide: it scrolls sideways"
-    # The curves keep their rows' height, and the legends keep to the figure.
+    # The curves keep their rows' height, and the legends keep to the figure: in every row
+    # they take a larger share of its width.
     assert min(page.evaluate(ROW_HEIGHTS)) >= 200
+    assert {tuple(at) for at in page.evaluate(LEGEND_AT)} == {(0.6, 0.615)}
     box = page.locator("#plot-curves").bounding_box()
     assert box["x"] >= 0 and box["x"] + box["width"] <= 420
     page.goto(live_server.url + reverse("web:session", args=[processed.public_id]))
