@@ -25,6 +25,10 @@ import { buildRows, cursorIndex, plotShare, rowHeight, rowLayout, rowShapes, row
   sameRange, shareLayout, xRangeOf } from "./curve_rows.js";
 import { chooseBucket, fetchFirst, fetchWindow, frameWindow, seriesOf } from "./series.js";
 
+// A double click shows the whole trial: Plotly's default goes back to the range a figure was
+// drawn with first, and a row drawn while the others showed a window was drawn with it.
+const ROW_CONFIG = { ...CONFIG, doubleClick: "autosize" };
+
 /* Resolves once the page has been painted: after the next frame's rendering. */
 function afterPaint() {
   return new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
@@ -92,7 +96,8 @@ class Curves {
     const row = this.rows[i];
     const plot = this.plots[i];
     const layout = rowLayout(row, i === this.rows.length - 1, this.rate, this.view);
-    const drawing = Plotly.newPlot(plot, rowTraces(row, this.view.series), layout, CONFIG);
+    const drawing = Plotly.newPlot(plot, rowTraces(row, this.view.series), layout,
+      ROW_CONFIG);
     // From now on every change of the view reaches this row too (Plotly queues a change
     // made while a figure is being drawn after the drawing).
     this.drawn.push(i);

@@ -161,9 +161,14 @@ def test_zooming_into_a_window_of_any_row_shows_every_frame_of_it_in_every_row(
     assert page.evaluate(REQUESTS_OF, "&start=2500&stop=3501") == 1
     assert set(page.evaluate(TRACES, "MCP2 flexion")["counts"]) == {1001}
 
-    # Back to the whole trial (a double click on the first row): the envelope again, in
-    # every row.
-    page.evaluate(RELAYOUT_ROW, [0, {"xaxis.autorange": True}])
+    # Back to the whole trial by a double click on the first row's time axis (on a curve, a
+    # click names an event): the envelope again, in every row.
+    point = page.evaluate(AT_TIME, [30.0, 0])
+    axis = page.evaluate(
+        "() => { const ya = document.querySelector('#plot-curves .curve-plot')._fullLayout.yaxis;"
+        " return ya._length / 2 + 12; }"
+    )
+    page.mouse.dblclick(point["x"], point["y"] + axis)
     page.wait_for_function(
         "() => document.getElementById('plot-curves').dataset.window === '0-6000'"
     )
