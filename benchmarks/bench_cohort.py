@@ -144,7 +144,9 @@ def populate(user, own, trial, result, n: int, n_archives: int) -> None:
         subjects, sessions = [], []
         labs_of = [own if i % 5 < 2 else sharer if i % 5 < 4 else public for i in range(n // 10)]
         for i, lab in enumerate(labs_of):
-            if i % 4 == 0:
+            # A subject per four sessions, and one for each lab's first session whatever
+            # --trials is.
+            if i % 4 == 0 or all(s.lab != lab for s in subjects):
                 subjects.append(
                     Subject(lab=lab, code=f"S{i:05d}", sex=("female", "male")[i % 8 // 4],
                             age_years=20 + i % 50, hand_length_mm=170 + i % 30)

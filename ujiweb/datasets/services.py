@@ -130,11 +130,8 @@ def freeze(*, user, dataset: Dataset, via: str = "web") -> DatasetVersion:
         )
         audit.record(
             actor=user,
-            lab=dataset.lab,
             action=AuditAction.DATASET_FROZEN,
-            object_type="dataset version",
-            object_id=version.public_id,
-            object_label=str(version),
+            **_about(version),
             via=via,
             details={"number": version.number, "trials": len(results), "query": version.query},
         )
@@ -220,11 +217,8 @@ def withdraw_sessions(*, user, session_ids: Sequence[int], via: str) -> list[Dat
         [
             audit.event(
                 actor=user,
-                lab=version.dataset.lab,
                 action=AuditAction.DATASET_WITHDRAWAL,
-                object_type="dataset version",
-                object_id=version.public_id,
-                object_label=str(version),
+                **_about(version),
                 via=via,
                 details={
                     "sessions": sorted(str(s) for s in sessions[version.pk]),
@@ -243,11 +237,18 @@ def withdraw_sessions(*, user, session_ids: Sequence[int], via: str) -> list[Dat
 def downloaded(user, version: DatasetVersion, path: str, *, via: str) -> None:
     audit.record(
         actor=user,
-        lab=version.dataset.lab,
         action=AuditAction.DATASET_DOWNLOADED,
-        object_type="dataset version",
-        object_id=version.public_id,
-        object_label=str(version),
+        **_about(version),
         via=via,
         details={"file": path},
     )
+
+
+def _about(version: DatasetVersion) -> dict:
+    """The audit event's fields that name a dataset version (its dataset's lab keeps it)."""
+    return {
+        "lab": version.dataset.lab,
+        "object_type": "dataset version",
+        "object_id": version.public_id,
+        "object_label": str(version),
+    }
