@@ -12,10 +12,11 @@ import pyarrow.csv as pa_csv
 import pytest
 from django.http import QueryDict
 
+from tests.web.cohort.magnitudes import set_means
 from ujiweb.cohort import batches, csv_text, curves, exports, filters
 from ujiweb.cohort import columns as cols
 from ujiweb.events import services as events
-from ujiweb.processing.models import AngleSummary, ResultCurve
+from ujiweb.processing.models import ResultCurve
 
 pytestmark = pytest.mark.django_db
 
@@ -59,14 +60,7 @@ def test_the_databases_summaries_csv_holds_the_values_of_the_arrow_path(cohort, 
 
 def test_numbers_of_every_magnitude_are_printed_as_pyarrow_prints_them(cohort):
     result = cohort["sessions"][0].trials.first().results.get()
-    rng = np.random.default_rng(7)
-    values = [3e-05, -1.5e-06, 1e-06, 9.99e-07, 2.5e-07, 1e-300, 5e-324, 0.1 + 0.2, -0.0]
-    values += [1e-4, 123456789.123, 9999999999.5, 180.0, -179.9999]
-    values += (rng.uniform(-9, 9, 40) * 10.0 ** rng.integers(-12, 9, 40)).tolist()
-    rows = list(AngleSummary.objects.filter(trial_result=result).order_by("id")[: len(values)])
-    for row, v in zip(rows, values, strict=True):
-        row.mean, row.sd = v, None
-    AngleSummary.objects.bulk_update(rows, ["mean", "sd"])
+    values = set_means(result, 7)
     f = filters.parse(QueryDict("subject_code=A1"))
     trials = batches.trial_table(cohort["alice"], f)
     printed, arrow = both_paths(batches.summary_spec(f), trials, 10)

@@ -18,6 +18,7 @@ import pytest
 from django.db import connection
 from django.http import QueryDict
 
+from tests.web.cohort.magnitudes import set_means
 from ujiweb.cohort import batches, exports, filters, packed
 from ujiweb.cohort import columns as cols
 from ujiweb.processing import summary_columns
@@ -149,14 +150,7 @@ def test_the_packed_csv_prints_numbers_and_text_as_pyarrow_does(cohort):
     session.protocol = 'SHAP, "short"\nform'
     session.save(update_fields=["protocol"])
     result = session.trials.order_by("position").first().results.get()
-    rng = np.random.default_rng(11)
-    values = [3e-05, -1.5e-06, 1e-06, 9.99e-07, 2.5e-07, 1e-300, 5e-324, 0.1 + 0.2, -0.0]
-    values += [1e-4, 123456789.123, 9999999999.5, 180.0, -179.9999]
-    values += (rng.uniform(-9, 9, 40) * 10.0 ** rng.integers(-12, 9, 40)).tolist()
-    rows = list(AngleSummary.objects.filter(trial_result=result).order_by("id")[: len(values)])
-    for row, v in zip(rows, values, strict=True):
-        row.mean, row.sd = v, None
-    AngleSummary.objects.bulk_update(rows, ["mean", "sd"])
+    values = set_means(result, 11)
     summary_columns.forget([result.pk])
     f = filters.parse(QueryDict(""))
     trials = batches.trial_table(cohort["alice"], f)
