@@ -18,6 +18,7 @@ from tests.web.conftest import write_sim
 from ujiweb.events import services as events
 from ujiweb.labs.models import Role
 from ujiweb.processing.tasks import process_run
+from ujiweb.web import angle_meta
 
 pytestmark = [pytest.mark.browser, pytest.mark.integration]
 
@@ -88,17 +89,20 @@ REQUESTS_OF = """(window) => performance.getEntriesByType('resource')
 def test_every_group_is_drawn_as_its_own_row(page, live_server, trial, log_in):
     _open(page, live_server.url, trial, log_in)
     rows = page.evaluate(ROWS)
+    # A row per group of the angle dictionary with angles in the result, in its order, each
+    # with the curves of its angles in the result, in its order.
+    present = set(trial.results.get().summaries.values_list("angle", flat=True))
+    expected = [
+        {"group": g["key"], "traces": [a["label"] for a in g["angles"] if a["name"] in present]}
+        for g in angle_meta.groups()
+        if any(a["name"] in present for a in g["angles"])
+    ]
+    assert len(expected) >= 6
+    assert [{"group": r["group"], "traces": r["traces"]} for r in rows] == expected
     per_group = page.evaluate(
         "() => JSON.parse(document.getElementById('plot-curves').dataset.groups)"
     )
-    # A row per group with angles, in the angle dictionary's order, each with its curves.
-    assert [r["group"] for r in rows] == list(per_group)
-    assert len(rows) >= 6
-    for row in rows:
-        assert len(row["traces"]) == per_group[row["group"]] >= 2, row
-    names = [n for r in rows for n in r["traces"]]
-    assert len(names) == len(set(names))  # each curve in one row only
-    assert "MCP2 flexion" in next(r["traces"] for r in rows if r["group"] == "index")
+    assert per_group == {r["group"]: len(r["traces"]) for r in expected}
     # Each row has its legend, and a line per curve.
     for i, row in enumerate(rows):
         figure = page.locator("#plot-curves .curve-plot").nth(i)
@@ -151,6 +155,21 @@ def test_zooming_into_a_window_of_any_row_shows_every_frame_of_it_in_every_row(
     got = np.array([np.nan if v is None else v for v in zoomed["y"]])
     np.testing.assert_allclose(got, expected, atol=1e-4, equal_nan=True)
     assert result.n_frames == 6000
+
+    # A drag across the third row from 26 s to 28 s zooms every row into that window.
+    start, end = page.evaluate(AT_TIME, [26.0, 2]), page.evaluate(AT_TIME, [28.0, 2])
+    page.mouse.move(start["x"], start["y"])
+    page.mouse.down()
+    page.mouse.move((start["x"] + end["x"]) / 2, start["y"], steps=4)
+    page.mouse.move(end["x"], start["y"], steps=4)
+    page.mouse.up()
+    page.wait_for_function(
+        "() => /^26\\d\\d-28\\d\\d$/.test(document.getElementById('plot-curves').dataset.window)"
+    )
+    ranges = [r["range"] for r in page.evaluate(ROWS)]
+    assert all(r == ranges[0] for r in ranges), ranges
+    assert abs(ranges[0][0] - 26) < 0.05 and abs(ranges[0][1] - 28) < 0.05, ranges
+    assert div.get_attribute("data-bucket") == "1"
 
     # A pan of the second row to 25-35 s moves every row there too.
     page.evaluate(RELAYOUT_ROW, [1, {"xaxis.range[0]": 25, "xaxis.range[1]": 35}])
