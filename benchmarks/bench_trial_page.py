@@ -14,9 +14,10 @@ prints, without asserting anything:
   screen (the ``uji:firstCurve`` mark of static/js/trial/curves.js, which draws each group as
   a figure of its own, the first one first), and to every group drawn (``uji:allCurves``:
   the other rows are drawn one by one after the first); for both, the renderer's main-thread
-  busy time and the CPU seconds of all the browser's processes, read when the page said so
-  (``#curves[data-ready]``, then ``#curves[data-all-drawn]``; both less sensitive than wall
-  time to other work on the machine);
+  busy time and the CPU seconds of all the browser's processes (both less sensitive than
+  wall time to other work on the machine), read as soon as the script sees the page set
+  ``#curves[data-ready]`` (the first row) and ``#curves[data-all-drawn]`` (every row): a
+  little after each mark, so the first reading may hold some of the next row's drawing;
 - the time the server takes to build the envelope pyramid of the result (once per result)
   and each response from it, measured in-process (CPU seconds of this process, robust to the
   machine's load, and wall time).
