@@ -3,17 +3,17 @@
  * right; the rows share the time axis. The curves are SVG lines, so the page needs no WebGL
  * context for them: browsers keep only a few alive, and the 3D view needs one.
  *
- * Plotly draws a figure in one go on the page's main thread, and its legends, axes and
- * traces cost about the same per curve: with all 61 curves in one figure nothing was on
- * screen until all were drawn. So the first row is drawn first, and the others one after
- * the other, each in a task of its own after the previous one is on screen, which leaves
- * the page free to answer the reader between them. Their sections (titles and heights) are
- * laid out at once, so nothing moves while they are drawn. The rows stay one figure to the
- * reader: a zoom or pan of any row is applied to the others (each follows, none answers
- * back: a row told the window shown already leaves it as it is), the window shown is loaded
- * once for all rows, a click on any curve picks a time, and the 3D view's frame and the
- * named events are lines across every row. A row drawn late is drawn as the others are
- * now: the same samples, window, cursor and events.
+ * Plotly draws a figure in one go on the page's main thread: with every group in one figure
+ * nothing was on screen until all the curves, legends and axes were drawn. So the first row
+ * is drawn first, and the others one after the other, each in a task of its own after the
+ * previous one is on screen, which leaves the page free to answer the reader between them.
+ * Their sections (titles and heights) are laid out at once, so nothing moves while they are
+ * drawn. The rows stay one figure to the reader: a zoom or pan of any row is applied to the
+ * others when it ends (each follows, none answers back: a row told the window shown already
+ * leaves it as it is), the window shown is loaded once for all rows, a click on any curve
+ * picks a time, and the 3D view's frame and the named events are lines across every row. A
+ * row drawn late is drawn as the others are now: the same samples, window, cursor and
+ * events.
  *
  * A plot a thousand pixels wide cannot show 60,000 samples, and loading them all before the
  * first curve is slow: each curve is drawn from its min-max envelope (series.js), which
