@@ -61,6 +61,9 @@ def _read_inputs(paths: Sequence[Path]) -> tuple[list[Capture], dict[str, str]]:
             reading.submit(_parse, read_capture, p, r) for p, r in zip(paths, read, strict=True)
         ]
         from kinematics import pipeline  # noqa: F401  (loaded while the files are parsed)
+        from kinematics.jit import prepare_dispatch
+
+        prepare_dispatch()  # also while the files are parsed
 
         captures: list[Capture] = []
         checksums: dict[str, str] = {}

@@ -26,6 +26,8 @@ for the whole filter to have its half-power (-3 dB) point at ``cutoff_hz``:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numba
 import numpy as np
 
@@ -109,6 +111,27 @@ def _gather(arrays, columns, points, missing):  # type: ignore[no-untyped-def]
             if gone:
                 x = y = z = np.nan
             points[t, m, 0], points[t, m, 1], points[t, m, 2] = x, y, z
+
+
+def any_missing(arrays: Sequence[np.ndarray], n_frames: int) -> np.ndarray:
+    """True where any of ``arrays`` (each (n_frames, 3)) misses its sample (any coordinate
+    NaN): the OR of their :func:`missing_samples`, one compiled pass per marker."""
+    missing = np.zeros(n_frames, dtype=bool)
+    for a in arrays:
+        a = np.asarray(a, dtype=np.float64)
+        if a.shape != (n_frames, 3):
+            raise KinematicsInputError(
+                f"expected marker positions of shape ({n_frames}, 3); found shape {a.shape}"
+            )
+        _mark_missing(a, missing)
+    return missing
+
+
+@kernel
+def _mark_missing(a, missing):  # type: ignore[no-untyped-def]
+    for t in range(a.shape[0]):
+        if np.isnan(a[t, 0]) or np.isnan(a[t, 1]) or np.isnan(a[t, 2]):
+            missing[t] = True
 
 
 @kernel

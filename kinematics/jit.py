@@ -26,6 +26,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numba
+from numba.core import entrypoints
 from numba.core.caching import FunctionCache
 from numba.core.dispatcher import Dispatcher
 from numba.core.runtime import rtsys
@@ -94,6 +95,14 @@ def _compile(fn: F, *signature: Any) -> F:
         dispatcher.compile(*signature)
         dispatcher.disable_compile()
     return dispatcher
+
+
+def prepare_dispatch() -> None:
+    """Run now the set-up numba does before the first call of a kernel typed at its call:
+    loading its extensions' entry points, a scan of every installed package's metadata
+    (10-30 ms), done once per process. A caller with idle time (the command line, waiting
+    for its inputs to be parsed on another thread) takes it off the first call's path."""
+    entrypoints.init_all()
 
 
 def kernel(fn: F) -> F:

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from kinematics.capture import Capture, Channel
-from kinematics.gaps import missing_samples
+from kinematics.gaps import any_missing
 from kinematics.markers import REQUIRED
 
 MAX_COORDINATE_MM = 1.0e7
@@ -170,16 +170,18 @@ def hand_span_problem(source: str, points: Mapping[str, np.ndarray], units: str)
     names = sorted(points)
     if len(names) < 2:
         return None
-    missing = np.zeros(len(points[names[0]]), dtype=bool)
-    for n in names:
-        missing |= missing_samples(points[n])
+    missing = any_missing([points[n] for n in names], len(points[names[0]]))
     usable = np.flatnonzero(~missing)
     if not usable.size:
         return None
     every = usable[:: max(1, usable.size // 200)]  # 200 frames say it as well
     rows = np.stack([points[n][every] for n in names], axis=1)
-    gaps = np.linalg.norm(rows[:, :, None, :] - rows[:, None, :, :], axis=-1)
-    span = float(np.median(gaps.max(axis=(1, 2))))
+    # Each pair once, itself included (the distance from b to a is the one from a to b, bit
+    # for bit; a marker's own distance is 0, or NaN with an infinite coordinate, as in the
+    # whole matrix of pairs).
+    a, b = np.triu_indices(len(names))
+    gaps = np.linalg.norm(rows[:, a] - rows[:, b], axis=-1)
+    span = float(np.median(gaps.max(axis=1)))
     low, high = HAND_SPAN_MM
     if low <= span <= high:
         return None

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from kinematics.errors import KinematicsInputError
-from kinematics.gaps import SPLINE_WINDOW, fill_gaps, lowpass
+from kinematics.gaps import SPLINE_WINDOW, any_missing, fill_gaps, lowpass, missing_samples
 
 RATE = 100.0
 
@@ -198,3 +198,18 @@ def test_widening_a_mask_flags_reach_frames_each_side_like_a_dilation():
     before = mask.copy()
     widen(mask, 3)
     np.testing.assert_array_equal(mask, before)
+
+
+def test_any_missing_is_the_or_of_every_markers_missing_samples():
+    rng = np.random.default_rng(6)
+    table = rng.normal(size=(500, 4, 3))
+    table[rng.random(table.shape) < 0.02] = np.nan  # single coordinates missing
+    table[10, 2] = [np.inf, -np.inf, 1.0]  # infinite, not missing
+    markers = [table[:, 0], table[:, 1], np.ascontiguousarray(table[:, 2]), table[:, 3]]
+    expected = np.zeros(500, dtype=bool)
+    for m in markers:
+        expected |= missing_samples(m)
+    assert expected.any() and not expected.all()
+    np.testing.assert_array_equal(any_missing(markers, 500), expected)
+    with pytest.raises(KinematicsInputError, match=r"\(500, 3\)"):
+        any_missing([table[:, 0], table[:10, 1]], 500)
