@@ -231,8 +231,8 @@ def hand_angles(
             np.arctan2(a[1], a[2], out=angles[:, 2])  # beta
             np.degrees(angles, out=angles)
 
-    # Every frame's angles depend on that frame alone: the ranges are shared between threads
-    # (the kernel and the ufuncs release the GIL) below one range per thread's worth.
+    # Every frame's angles depend on that frame alone: from PARALLEL_FRAMES frames on, the
+    # ranges are shared between threads (the kernel and the ufuncs release the GIL).
     share_frames(n, TRIG_FRAMES, work, threads=None if n >= PARALLEL_FRAMES else 1)
     values: dict[str, np.ndarray] = {}
     flags: dict[str, np.ndarray] = {}

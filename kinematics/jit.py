@@ -114,7 +114,10 @@ def typed_kernel(signature: Any) -> Callable[[F], F]:
     """:func:`kernel` with an explicit signature, compiled (or loaded from the cache) at import.
 
     For kernels whose arguments numba would otherwise type differently from call to call,
-    such as a tuple of arrays some of which are contiguous and some strided views.
+    such as a tuple of arrays some of which are contiguous and some strided views; and for
+    kernels whose loading should not wait for their first call (the parser's, run on the
+    command line's reading thread while the main thread loads the rest; the writers').
+    A signature that is a tuple of argument types leaves the return type to numba.
     """
 
     def wrap(fn: F) -> F:
