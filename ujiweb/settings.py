@@ -308,8 +308,12 @@ FILE_UPLOAD_HANDLERS = [
 # --- Celery -------------------------------------------------------------------------------
 # https://docs.celeryq.dev/en/stable/userguide/configuration.html
 
-_DEFAULT_BROKER_URL = f"sqla+sqlite:///{VAR_DIR / 'celery-broker.sqlite3'}"
+# The embedded default: a SQLite file through kombu's SQLAlchemy transport, polled every
+# 0.25 s (ujiweb.broker; a URL given in CELERY_BROKER_URL uses its own scheme's transport).
+_DEFAULT_BROKER_URL = f"sqlite:///{VAR_DIR / 'celery-broker.sqlite3'}"
 CELERY_BROKER_URL = env_str("CELERY_BROKER_URL", _DEFAULT_BROKER_URL)
+if CELERY_BROKER_URL == _DEFAULT_BROKER_URL:
+    CELERY_BROKER_TRANSPORT = "ujiweb.broker:Transport"
 # Run state lives in our own tables (ProcessingRun), so no result backend.
 CELERY_TASK_IGNORE_RESULT = True
 CELERY_RESULT_BACKEND = None
@@ -350,8 +354,6 @@ if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
     if _restore_every:
         CELERY_BROKER_TRANSPORT_OPTIONS["unacked_restore_interval"] = _restore_every
         CELERY_BROKER_TRANSPORT_OPTIONS["unacked_restore_throttle"] = 1
-# The SQLite broker polls every second (kombu's sqlalchemy transport passes its transport
-# options to create_engine, so its polling interval cannot be set from here).
 
 # --- Processing runs ------------------------------------------------------------------------
 
