@@ -60,6 +60,12 @@ def trial_prefixes(trials: pa.Table) -> list[bytes]:
     return row_texts(trials.select([c.name for c in cols.TRIAL]))
 
 
+def prefixed(prefix: bytes, lines: bytes) -> list[bytes]:
+    """The parts of the CSV ``lines`` (no line end after the last) with ``prefix`` (a
+    trial's text) in front of each line, and a line end after the last."""
+    return [prefix, lines.replace(b"\n", b"\n" + prefix), b"\n"]
+
+
 def repeated_lines(prefixes: list[bytes], middle: list[bytes], last: pa.Array) -> bytes:
     """CSV lines of each prefix in turn followed by each of ``middle`` in turn and a field of
     ``last`` (``len(prefixes) * len(middle)`` values, printed by pyarrow; null: empty): the
@@ -158,7 +164,6 @@ def csv_blocks(
             lines = found.get(key)
             if lines is None:
                 continue
-            prefix = prefixes[start + i]
-            parts += [prefix, lines.replace(b"\n", b"\n" + prefix), b"\n"]
+            parts += prefixed(prefixes[start + i], lines)
         if parts:
             yield b"".join(parts)

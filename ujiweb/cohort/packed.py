@@ -25,7 +25,6 @@ from ujiweb.cohort import columns as cols
 from ujiweb.cohort import csv_text, exports
 from ujiweb.cohort.ahead import prefetched
 from ujiweb.cohort.batches import N_FRAMES, TRIALS_PER_BATCH, fetch_binary, one_chunk
-from ujiweb.cohort.exports import arrow_schema
 from ujiweb.cohort.filters import Filters
 from ujiweb.cohort.rows import UNITS
 from ujiweb.processing import summary_columns as packed
@@ -181,7 +180,7 @@ def _floats(values: np.ndarray, missing: np.ndarray) -> pa.Array:
 
 
 def _found_blocks(
-    f: Filters, trials: pa.Table, per_batch: int
+    trials: pa.Table, per_batch: int
 ) -> Iterator[tuple[int, pa.Table, dict[int, tuple]]]:
     """(first row, block of ``trials``, its packed summaries) for every ``per_batch`` trials,
     results not packed yet packed first."""
@@ -199,9 +198,9 @@ def summary_batches(
     """Record batches of ``columns.TRIAL + SUMMARY`` of the ``trials`` (a
     :func:`ujiweb.cohort.batches.trial_table`) that the filters ``f`` keep (its angles and
     groups), ``per_batch`` trials each, in the export's order."""
-    schema = arrow_schema(cols.TRIAL + cols.SUMMARY)
+    schema = exports.arrow_schema(cols.TRIAL + cols.SUMMARY)
     names = _Names(f)
-    for _, block, found in _found_blocks(f, trials, per_batch):
+    for _, block, found in _found_blocks(trials, per_batch):
         batch = _batch(block, found, names, schema)
         if batch is not None:
             yield batch
@@ -215,10 +214,10 @@ def summary_csv_blocks(f: Filters, trials: pa.Table, per_batch: int = PER_BATCH)
     Each trial's ``columns.TRIAL`` are printed once (:func:`csv_text.trial_prefixes`, as the
     database's CSV path does); pyarrow prints the ``columns.SUMMARY`` of a batch's rows, and
     each trial's text is put in front of each of its lines."""
-    schema = arrow_schema(cols.SUMMARY)
+    schema = exports.arrow_schema(cols.SUMMARY)
     prefixes = csv_text.trial_prefixes(trials)
     names = _Names(f)
-    for start, block, found in _found_blocks(f, trials, per_batch):
+    for start, block, found in _found_blocks(trials, per_batch):
         rows = _rows(block, found, names)
         if rows is None:
             continue
@@ -236,8 +235,8 @@ def summary_csv_blocks(f: Filters, trials: pa.Table, per_batch: int = PER_BATCH)
         for i, k in enumerate(counts):
             if not k:
                 continue
-            prefix = prefixes[start + i]
-            lines = text[bounds[line] : bounds[line + k] - 1]
-            parts += [prefix, lines.replace(b"\n", b"\n" + prefix), b"\n"]
+            parts += csv_text.prefixed(
+                prefixes[start + i], text[bounds[line] : bounds[line + k] - 1]
+            )
             line += k
         yield b"".join(parts)

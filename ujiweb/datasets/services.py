@@ -150,15 +150,7 @@ def request_build(*, user, version: DatasetVersion) -> DatasetVersion:
     with transaction.atomic():
         queued = DatasetVersion.objects.filter(
             pk=version.pk, build_status__in=[BuildStatus.NONE, BuildStatus.FAILED]
-        ).update(
-            build_status=BuildStatus.QUEUED,
-            build_progress=0.0,
-            build_stage="",
-            build_error="",
-            build_queued_at=now,
-            build_published_at=None,
-            build_lost_workers=0,
-        )
+        ).update(**_queued(now))
         waiting = DatasetVersion.objects.filter(
             models.Q(build_status=BuildStatus.QUEUED)
             | models.Q(
@@ -169,6 +161,20 @@ def request_build(*, user, version: DatasetVersion) -> DatasetVersion:
         if queued or waiting:
             transaction.on_commit(lambda: enqueue_build(version.pk), robust=True)
     return DatasetVersion.objects.get(pk=version.pk)
+
+
+def _queued(now) -> dict:
+    """The fields of a version whose build is queued at ``now``, nothing of a former attempt
+    left (its progress, stage, error, publication and lost workers)."""
+    return {
+        "build_status": BuildStatus.QUEUED,
+        "build_progress": 0.0,
+        "build_stage": "",
+        "build_error": "",
+        "build_queued_at": now,
+        "build_published_at": None,
+        "build_lost_workers": 0,
+    }
 
 
 def enqueue_build(version_id: int, *, record: bool = True) -> None:
@@ -202,15 +208,9 @@ def withdraw_sessions(*, user, session_ids: Sequence[int], via: str) -> list[Dat
     pins.update(withdrawn_at=now, result=None, trial=None, session=None)
     drop_files(*versions)
     DatasetVersion.objects.filter(pk__in=[v.pk for v in versions]).update(
-        build_status=BuildStatus.QUEUED,
-        build_progress=0.0,
-        build_stage="",
-        build_error="",
+        **_queued(now),
         build_token=None,
         built_at=None,
-        build_queued_at=now,
-        build_published_at=None,
-        build_lost_workers=0,
         generation=models.F("generation") + 1,
     )
     audit.record_all(

@@ -1,5 +1,5 @@
-"""A trial result's summaries packed as columns of numbers, which the cohort Parquet export
-reads instead of the summary rows.
+"""A trial result's summaries packed as columns of numbers, which the cohort summaries'
+CSV and Parquet exports read instead of the summary rows.
 
 Printed by the database as text, the 61 summary rows of each of 10,000 trials cost it more
 CPU than the whole export may take, and the server as much again to parse them. So each
