@@ -65,13 +65,21 @@ def _read_inputs(paths: Sequence[Path]) -> tuple[list[Capture], dict[str, str]]:
 
         prepare_dispatch()  # also while the files are parsed
 
+        # Each file's bytes are dropped once parsed (the parse's future holds only its
+        # capture and checksum).
+        del read
         captures: list[Capture] = []
         checksums: dict[str, str] = {}
-        for path, done in zip(paths, parsed, strict=True):
-            capture, checksum = done.result()
-            captures.append(capture)
-            if checksum is not None:
-                checksums[path.name] = checksum
+        try:
+            for path, done in zip(paths, parsed, strict=True):
+                capture, checksum = done.result()
+                captures.append(capture)
+                if checksum is not None:
+                    checksums[path.name] = checksum
+        except BaseException:
+            # A bad file is reported now, not after the files behind it are parsed.
+            reading.shutdown(cancel_futures=True)
+            raise
     return captures, checksums
 
 

@@ -67,11 +67,13 @@ def _dispatcher(fn: F, cache: bool) -> F:
     if cache and not FAST_LOADING:
         return numba.njit(cache=True, **_OPTIONS)(fn)  # type: ignore[no-any-return]
     dispatcher = numba.njit(**_OPTIONS)(fn)
-    if cache and isinstance(dispatcher, Dispatcher) and hasattr(dispatcher, "_cache"):
-        # not with NUMBA_DISABLE_JIT
-        # numba.njit(cache=True), with this cache in place of numba's FunctionCache
-        dispatcher._cache = _LoadingCache(fn)  # type: ignore[attr-defined]
-    return dispatcher  # type: ignore[no-any-return]
+    if not cache or not isinstance(dispatcher, Dispatcher):  # not with NUMBA_DISABLE_JIT
+        return dispatcher  # type: ignore[no-any-return]
+    if not hasattr(dispatcher, "_cache"):  # no cache to replace: numba's own, then
+        return numba.njit(cache=True, **_OPTIONS)(fn)  # type: ignore[no-any-return]
+    # numba.njit(cache=True), with this cache in place of numba's FunctionCache
+    dispatcher._cache = _LoadingCache(fn)  # type: ignore[attr-defined]
+    return dispatcher  # type: ignore[return-value]
 
 
 def _compile(fn: F, *signature: Any) -> F:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import threading
-from concurrent.futures import ThreadPoolExecutor
+import time
 
 import pytest
 
@@ -69,6 +69,19 @@ def test_an_error_in_a_range_reaches_the_caller():
         parallel.share_frames(100, 10, work, threads=2)
 
 
+def test_an_error_on_a_helper_thread_reaches_the_caller():
+    caller = threading.get_ident()
+
+    def work(ranges):
+        for _ in ranges:
+            if threading.get_ident() != caller:
+                raise ValueError("on a helper")
+            time.sleep(0.01)  # leaves ranges for the helper to take
+
+    with pytest.raises(ValueError, match="on a helper"):
+        parallel.share_frames(100, 10, work, threads=2)
+
+
 def test_calls_from_busy_pool_threads_finish_without_their_helpers():
     # Every helper thread busy with a call of its own (the writers do that): each call still
     # finishes on its own thread, never waiting for a helper that has not started.
@@ -82,7 +95,9 @@ def test_calls_from_busy_pool_threads_finish_without_their_helpers():
 
         parallel.share_frames(5000, 7, work, threads=parallel.THREADS + 1)
 
-    with ThreadPoolExecutor(n_calls) as pool:
-        for future in [pool.submit(call, k) for k in range(n_calls)]:
-            future.result(timeout=120)
+    # Submitted to the frames pool itself: its threads are all busy with these calls, so a
+    # call that waited for a helper not started yet would never end.
+    pool = parallel._helpers()
+    for future in [pool.submit(call, k) for k in range(n_calls)]:
+        future.result(timeout=120)
     assert totals == [5000] * n_calls

@@ -13,7 +13,7 @@ const CURSOR_COLOUR = "#d62728";
 const EVENT_COLOUR = "#2e7d32";
 // The height of every row's plot area (px), and the figure's margins around it: the last
 // row's bottom margin also holds the time axis' title.
-export const ROW_PX = 250;
+const ROW_PX = 250;
 const MARGIN = { l: 56, r: 8, t: 8, b: 28 };
 const LAST_BOTTOM = 46;
 // Below this width (px) the legends take a larger share of the figure's width.
@@ -24,7 +24,7 @@ const NARROW_PX = 640;
 const TICK_OVERFLOW = "allow";
 
 /* Union of [start, stop) index runs, merged where they touch. */
-export function mergeRuns(lists) {
+function mergeRuns(lists) {
   const all = [].concat(...lists).sort((a, b) => a[0] - b[0]);
   const out = [];
   for (const run of all) {

@@ -26,8 +26,15 @@ import { buildRows, cursorIndex, plotShare, rowHeight, rowLayout, rowShapes, row
 import { chooseBucket, fetchFirst, fetchWindow, frameWindow, seriesOf } from "./series.js";
 
 // A double click shows the whole trial: Plotly's default goes back to the range a figure was
-// drawn with first, and a row drawn while the others showed a window was drawn with it.
-const ROW_CONFIG = { ...CONFIG, doubleClick: "autosize" };
+// drawn with first, and a row drawn while the others showed a window was drawn with it. The
+// toolbar's "reset axes" goes back to that range too, so it is left out ("autoscale" stays).
+const ROW_CONFIG = { ...CONFIG, doubleClick: "autosize",
+  modeBarButtonsToRemove: [...CONFIG.modeBarButtonsToRemove, "resetScale2d"] };
+
+/* Resolves at the next frame, when what was drawn is on screen. */
+function nextFrame() {
+  return new Promise((resolve) => requestAnimationFrame(() => resolve()));
+}
 
 /* Resolves once the page has been painted: after the next frame's rendering. */
 function afterPaint() {
@@ -124,7 +131,9 @@ class Curves {
     const range = xRangeOf(ev);
     if (range === undefined || sameRange(range, this.view.range)) return;
     this.view.range = range;
-    const update = range ? { "xaxis.range": range.slice() } : { "xaxis.autorange": true };
+    // Back to the whole trial, every axis is autoscaled, as the double-clicked row's are.
+    const update = range ? { "xaxis.range": range.slice() }
+      : { "xaxis.autorange": true, "yaxis.autorange": true };
     for (const j of this.drawn) {
       if (j !== i) Plotly.relayout(this.plots[j], update);
     }
@@ -138,8 +147,10 @@ class Curves {
     const px = Math.max(200, Math.ceil(this.box.clientWidth * this.view.share));
     const bucket = chooseBucket(this.meta.buckets, i1 - i0, px);
     const key = bucket + ":" + i0 + ":" + i1;
-    if (key === this.shown) return;
+    // Counted first: a response still on its way for an earlier window is then dropped,
+    // also when this window is the one shown and needs no request.
     const ticket = ++this.asked;
+    if (key === this.shown) return;
     let table;
     try {
       table = await fetchWindow(this.meta, bucket, i0, i1);
@@ -150,10 +161,11 @@ class Curves {
     if (ticket !== this.asked) return;
     setStatus(this.status, "");
     this.take(table);
+    const series = this.view.series;
     await Promise.all(this.drawn.map((j) => {
-      const traces = rowTraces(this.rows[j], this.view.series);
-      return Plotly.restyle(this.plots[j], { x: traces.map((t) => t.x),
-        y: traces.map((t) => t.y) });
+      const names = this.rows[j].names;
+      return Plotly.restyle(this.plots[j], { x: names.map((n) => series.get(n).x),
+        y: names.map((n) => series.get(n).y) });
     }));
     this.shown = key;
     this.sayResolution();
@@ -205,7 +217,6 @@ class Curves {
   /* Draw `events` (name -> time in s) as labelled dashed lines across every row. */
   showEvents(events) {
     this.view.events = { ...events };
-    this.box.dataset.eventLines = String(Object.keys(events).length * this.rows.length);
     return Promise.all(this.drawn.map((j) => Plotly.relayout(this.plots[j],
       { shapes: rowShapes(this.rows[j], this.rate, this.view.cursor, this.view.events) })));
   }
@@ -233,7 +244,7 @@ export async function drawCurves(meta) {
   curves.shown = meta.firstBucket + ":0:" + meta.nFrames;
   await curves.draw(0);
   // Plotly has drawn when newPlot resolves; the next frame is when it is on screen.
-  await new Promise((resolve) => requestAnimationFrame(() => resolve()));
+  await nextFrame();
   mark("firstCurve");
   curves.sayResolution();
   curves.followWidth();
@@ -242,7 +253,7 @@ export async function drawCurves(meta) {
   // after it came is drawn from it.
   const sharp = curves.show(null);
   curves.drawRest().then(async () => {
-    await new Promise((resolve) => requestAnimationFrame(() => resolve()));
+    await nextFrame();
     mark("allCurves");
     section.dataset.allDrawn = "true";
     await sharp;

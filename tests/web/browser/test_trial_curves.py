@@ -10,6 +10,8 @@ can show) is opened as a contributor of its lab, or as a viewer.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from django.urls import reverse
@@ -244,9 +246,9 @@ def _click_curve_at(page, t: float, row: int = 0) -> None:
 
 
 def _lines_in_every_row(page, names: list[str]) -> None:
+    groups = json.loads(page.get_attribute("#plot-curves", "data-groups"))
     lines = page.evaluate(EVENT_LINES)
-    assert lines == {group: sorted(names) for group in lines}, lines
-    assert page.get_attribute("#plot-curves", "data-event-lines") == str(len(names) * len(lines))
+    assert groups and lines == {group: sorted(names) for group in groups}, lines
 
 
 def _api_events(page, base, trial) -> dict:

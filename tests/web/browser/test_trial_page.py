@@ -53,15 +53,16 @@ def processed(contributor, submit, sent, sim_files):
 
 
 def _resize(page, size: dict) -> None:
-    """Resize the window and wait until Plotly has resized the curves to it (it does so a
-    moment after the window's resize event, and says so with a relayout event)."""
+    """Resize the window and wait until Plotly has resized every row's curves to it (it does
+    so a moment after the window's resize event, and says so with a relayout event)."""
     page.evaluate(
-        """() => { window.relayouts = 0;
-                   document.querySelector('#plot-curves .curve-plot')
-                       .on('plotly_relayout', () => { window.relayouts += 1; }); }"""
+        """() => { const plots = document.querySelectorAll('#plot-curves .curve-plot');
+                   window.relayouts = Array.from(plots, () => 0);
+                   plots.forEach((plot, i) =>
+                       plot.on('plotly_relayout', () => { window.relayouts[i] += 1; })); }"""
     )
     page.set_viewport_size(size)
-    page.wait_for_function("() => window.relayouts > 0")
+    page.wait_for_function("() => window.relayouts.every((n) => n > 0)")
 
 
 def _open_trial(page, base, session, log_in) -> None:
