@@ -107,6 +107,11 @@ def prepare_dispatch() -> None:
     entrypoints.init_all()
 
 
+#: The numba type of read-only bytes as a uint8 array (``np.frombuffer`` of ``bytes``), for
+#: kernels typed at import that read text.
+READONLY_BYTES = numba.types.Array(numba.uint8, 1, "C", readonly=True)
+
+
 def kernel(fn: F) -> F:
     """Compile ``fn`` with the library's options (see the module docstring)."""
     return _compile(fn)

@@ -73,7 +73,8 @@ def share_frames(
     Raises
     ------
     Exception
-        The first exception a thread's ``work`` raised (the others stop taking ranges).
+        The first exception a thread's ``work`` raised, the caller's or a helper's (the
+        others stop taking ranges).
     """
     ranges = [(lo, min(lo + step, n_frames)) for lo in range(0, n_frames, max(step, 1))]
     wanted = min(THREADS if threads is None else threads, len(ranges))
@@ -83,6 +84,7 @@ def share_frames(
     taken = iter(ranges)
     lock = threading.Lock()
     failed = threading.Event()
+    errors: list[BaseException] = []  # in the order they were raised
 
     def claim() -> Iterator[tuple[int, int]]:
         while not failed.is_set():
@@ -93,25 +95,23 @@ def share_frames(
             yield nxt
 
     def run() -> None:
-        with lock:  # a helper that starts after the last range is taken sets up nothing
-            first = next(taken, None)
+        with lock:  # a helper that starts late (every range taken, or a failure) does nothing
+            first = None if failed.is_set() else next(taken, None)
         if first is None:
             return
         try:
             work(itertools.chain([first], claim()))
-        except BaseException:
+        except BaseException as err:
+            with lock:
+                errors.append(err)
             failed.set()
-            raise
 
     helpers: list[Future[None]] = [_helpers().submit(run) for _ in range(wanted - 1)]
-    try:
-        run()
-    finally:
-        # Every range is taken (or a thread failed): a helper not started yet has nothing
-        # left to do; one that started finishes the ranges it took.
-        running = [h for h in helpers if not h.cancel()]
-        for h in running:
-            h.exception()  # waits
-    for h in running:
-        if h.exception() is not None:
-            raise h.exception()  # type: ignore[misc]
+    run()
+    # Every range is taken (or a thread failed): a helper not started yet has nothing left to
+    # do; one that started finishes the ranges it took.
+    for h in helpers:
+        if not h.cancel():
+            h.result()
+    if errors:
+        raise errors[0]

@@ -38,7 +38,7 @@ import numba
 import numpy as np
 
 from kinematics.io.rawmem import KINDS, BlockTable, load_byte, load_float, store_word
-from kinematics.jit import kernel, typed_kernel
+from kinematics.jit import READONLY_BYTES, kernel, typed_kernel
 
 __all__ = ["MAX_DIGITS", "format_table", "iter_table", "write_text"]
 
@@ -205,7 +205,7 @@ def _round_exactly(a, scale):  # type: ignore[no-untyped-def]
     return low
 
 
-_TEXT = numba.types.Array(numba.uint8, 1, "C", readonly=True)  # np.frombuffer of bytes
+_TEXT = READONLY_BYTES  # np.frombuffer of bytes
 
 
 # Typed, so loaded with the library rather than by the first writer, while the others wait

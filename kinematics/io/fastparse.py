@@ -30,15 +30,14 @@ reach, so the parser stays.
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numba
 import numpy as np
 
-from kinematics.jit import kernel, typed_kernel
+from kinematics.jit import READONLY_BYTES, kernel, typed_kernel
+from kinematics.parallel import share_frames
 
 __all__ = ["PAD", "CellError", "PaddedText", "RowLengthError", "digit_lines_end", "parse_rows"]
 
@@ -46,7 +45,6 @@ PAD = 32  # zero bytes after the text in PaddedText.buf
 
 _NL, _CR = 10, 13
 _CHUNK = 1 << 22  # bytes of rows one kernel call (one thread) parses
-_THREADS = min(os.cpu_count() or 1, 8)
 _DIGITS, _EXACT = 18, 2**53  # 18 digits fit in int64; integers up to 2**53 in float64
 _POW10 = 10.0 ** np.arange(23)  # exact in float64 up to 1e22
 _IPOW10 = np.array([10**k for k in range(9)], np.uint64)
@@ -59,11 +57,10 @@ _BYTE_INDEX = np.uint64(0x0001020304050607)  # (1 << 8k) * this has k in its top
 _BELOW = np.array([(1 << 8 * k) - 1 for k in range(9)], np.uint64)  # the low k bytes
 _1, _7, _8, _56, _BYTE = (np.uint64(v) for v in (1, 7, 8, 56, 0xFF))
 _OK, _SLOW, _BAD = 0, 1, 2  # what the kernel made of a cell
-_pool: tuple[int, ThreadPoolExecutor] | None = None
 #: The text the kernels read (:func:`_byte_view`). The kernels that parse are typed, so they
 #: are loaded with the library: a reader on another thread (the command line's) then never
 #: waits for the compiler.
-_BYTES_IN = numba.types.Array(numba.uint8, 1, "C", readonly=True)
+_BYTES_IN = READONLY_BYTES
 
 
 class CellError(ValueError):
@@ -207,13 +204,17 @@ def _byte_view(data: bytes) -> np.ndarray:
 
 
 def _map(fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-    """``[fn(item) for item in items]``, in threads when there are several items."""
-    global _pool
-    if len(items) < 2 or _THREADS < 2:
-        return [fn(item) for item in items]
-    if _pool is None or _pool[0] != os.getpid():  # a forked process starts its own threads
-        _pool = (os.getpid(), ThreadPoolExecutor(_THREADS, thread_name_prefix="fastparse"))
-    return list(_pool[1].map(fn, items))
+    """``[fn(item) for item in items]``, the items shared between threads
+    (:func:`kinematics.parallel.share_frames`, one item per range)."""
+    out: list[Any] = [None] * len(items)
+
+    def work(ranges: Iterator[tuple[int, int]]) -> None:
+        for lo, hi in ranges:
+            for i in range(lo, hi):
+                out[i] = fn(items[i])
+
+    share_frames(len(items), 1, work)
+    return out
 
 
 @kernel

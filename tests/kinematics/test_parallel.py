@@ -82,6 +82,22 @@ def test_an_error_on_a_helper_thread_reaches_the_caller():
         parallel.share_frames(100, 10, work, threads=2)
 
 
+def test_the_first_error_raised_is_the_one_the_caller_gets():
+    caller = threading.get_ident()
+    helper_failed = threading.Event()
+
+    def work(ranges):
+        for _ in ranges:
+            if threading.get_ident() != caller:
+                helper_failed.set()
+                raise ValueError("first, on a helper")
+            helper_failed.wait(timeout=10)
+            raise KeyError("later, on the caller")
+
+    with pytest.raises(ValueError, match="first, on a helper"):
+        parallel.share_frames(100, 10, work, threads=2)
+
+
 def test_calls_from_busy_pool_threads_finish_without_their_helpers():
     # Every helper thread busy with a call of its own (the writers do that): each call still
     # finishes on its own thread, never waiting for a helper that has not started.
